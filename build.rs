@@ -1,0 +1,96 @@
+//! Generates the MuJoCo 2.2 + OSMesa bindings with bindgen and adds the link arguments for MuJoCo,
+//! OSMesa and libtorch. Everything it needs comes from `scripts/setup.sh`.
+use std::env;
+use std::path::{Path, PathBuf};
+
+fn fail(msg: &str) -> ! {
+    // Cargo shows a build script's stderr; one line that says what to do.
+    eprintln!("error: {msg}; run scripts/setup.sh (see README.md)");
+    std::process::exit(1);
+}
+
+fn include_dirs() -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = Vec::new();
+    if let Ok(d) = env::var("MUJOCO_INCLUDE_DIR") {
+        dirs.push(d.into());
+    }
+    dirs.extend(["/usr/include", "/usr/local/include"].iter().map(PathBuf::from));
+    dirs
+}
+
+fn find_lib(name: &str) -> bool {
+    let candidates = [
+        "/usr/lib/x86_64-linux-gnu",
+        "/usr/lib/aarch64-linux-gnu",
+        "/usr/lib",
+        "/usr/local/lib",
+    ];
+    candidates.iter().any(|d| Path::new(d).join(name).exists())
+}
+
+/// The folder holding libtorch's shared libraries, as torch-sys finds it.
+fn libtorch_lib_dir() -> PathBuf {
+    if let Ok(dir) = env::var("LIBTORCH") {
+        let lib = PathBuf::from(&dir).join("lib");
+        if !lib.join("libtorch_cpu.so").exists() {
+            fail(&format!("libtorch not found in {dir} (LIBTORCH)"));
+        }
+        return lib;
+    }
+    fail("LIBTORCH is not set (.cargo/config.toml sets it to .libtorch)");
+}
+
+fn main() {
+    println!("cargo:rerun-if-changed=build.rs");
+    println!("cargo:rerun-if-changed=src/mujoco/wrapper.h");
+    println!("cargo:rerun-if-env-changed=LIBTORCH");
+    println!("cargo:rerun-if-env-changed=MUJOCO_INCLUDE_DIR");
+
+    let incs = include_dirs();
+    if !incs.iter().any(|d| d.join("mujoco/mujoco.h").exists()) {
+        fail("MuJoCo headers <mujoco/mujoco.h> not found (Debian package libmujoco-dev)");
+    }
+    if !incs.iter().any(|d| d.join("GL/osmesa.h").exists()) {
+        fail("OSMesa header <GL/osmesa.h> not found (Debian package libosmesa6-dev)");
+    }
+    if !find_lib("libmujoco.so") {
+        fail("libmujoco.so not found (Debian package libmujoco-dev)");
+    }
+    if !find_lib("libOSMesa.so") {
+        fail("libOSMesa.so not found (Debian package libosmesa6-dev)");
+    }
+
+    let mut builder = bindgen::Builder::default()
+        .header("src/mujoco/wrapper.h")
+        .allowlist_function("mj_.*|mjr_.*|mjv_.*|mju_.*|OSMesa.*")
+        .allowlist_type("mj.*|OSMesa.*")
+        .allowlist_var("mj.*|mju_.*|OSMESA_.*|GL_UNSIGNED_BYTE|GL_RGBA")
+        .default_enum_style(bindgen::EnumVariation::Consts)
+        .prepend_enum_name(false)
+        .layout_tests(false)
+        .derive_default(true)
+        .generate_comments(false);
+    for d in &incs {
+        builder = builder.clang_arg(format!("-I{}", d.display()));
+    }
+    let bindings = builder
+        .generate()
+        .unwrap_or_else(|e| fail(&format!("bindgen could not read <mujoco/mujoco.h>: {e}")));
+    let out = PathBuf::from(env::var("OUT_DIR").unwrap()).join("mujoco_sys.rs");
+    bindings
+        .write_to_file(&out)
+        .unwrap_or_else(|e| fail(&format!("cannot write {}: {e}", out.display())));
+
+    println!("cargo:rustc-link-lib=dylib=mujoco");
+    println!("cargo:rustc-link-lib=dylib=OSMesa");
+
+    // tch's own link flags stop at the tch crate; every binary, test and bench of ours needs
+    // libtorch on its rpath, and -ltorch kept even though no symbol of ours uses it directly
+    // (without --no-as-needed the CUDA libraries are dropped and CUDA is never available).
+    let lib = libtorch_lib_dir();
+    println!("cargo:rustc-link-search=native={}", lib.display());
+    println!("cargo:rustc-link-arg=-Wl,-rpath,{}", lib.display());
+    println!("cargo:rustc-link-arg=-Wl,--no-as-needed");
+    println!("cargo:rustc-link-arg=-ltorch");
+    println!("cargo:rustc-link-arg=-Wl,--as-needed");
+}

@@ -1,0 +1,137 @@
+//! `cog`: the command-line front of the harness (render scenes, benchmarks, and more per issue).
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use cog::mujoco::{Data, Model, RenderQuality, Renderer};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::Duration;
+
+#[derive(Parser)]
+#[command(name = "cog", version, about = "COG (Singh et al., CoRL 2020) on a simulated WidowX 250 in MuJoCo 2.2",
+          long_about = "COG (Singh et al., CoRL 2020) on a simulated WidowX 250 in MuJoCo 2.2.\n\n\
+                        Run `cog <command> --help` for each command's options.")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render one frame of an MJCF scene to a PNG file.
+    ///
+    /// Renders the scene's initial state (after one forward pass) from a named fixed camera, or,
+    /// without --camera, from a free camera that frames the whole model.
+    Render {
+        /// The MJCF file to load.
+        #[arg(long, value_name = "FILE.xml")]
+        scene: PathBuf,
+        /// A camera defined in the scene (omit for an overview camera).
+        #[arg(long, value_name = "NAME")]
+        camera: Option<String>,
+        /// Image width and height in pixels.
+        #[arg(long, default_value_t = 256, value_name = "PIXELS")]
+        size: usize,
+        /// `pretty` (shadows, reflections, 4× multisampling) or `fast` (as the agent sees it).
+        #[arg(long, value_enum, default_value_t = Quality::Pretty)]
+        quality: Quality,
+        /// Where to write the PNG.
+        #[arg(long, value_name = "FILE.png")]
+        out: PathBuf,
+    },
+    /// Measure speed on this machine (one thread) and print a table.
+    #[command(subcommand)]
+    Bench(Bench),
+}
+
+#[derive(Subcommand)]
+enum Bench {
+    /// Physics steps (`mj_step`) per second.
+    Physics {
+        #[arg(long, default_value = "mjcf/test_scene.xml", value_name = "FILE.xml")]
+        scene: PathBuf,
+        /// Seconds to measure for.
+        #[arg(long, default_value_t = 3.0)]
+        seconds: f64,
+    },
+    /// Rendered frames per second (render + read back) at 48×48, 64×64 and 128×128.
+    Render {
+        #[arg(long, default_value = "mjcf/test_scene.xml", value_name = "FILE.xml")]
+        scene: PathBuf,
+        #[arg(long, default_value = "overview", value_name = "NAME")]
+        camera: String,
+        /// Image sizes to measure (square).
+        #[arg(long, value_delimiter = ',', default_value = "48,64,128")]
+        sizes: Vec<usize>,
+        /// Seconds to measure each setting for.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+    },
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Quality {
+    Fast,
+    Pretty,
+}
+
+impl From<Quality> for RenderQuality {
+    fn from(q: Quality) -> Self {
+        match q {
+            Quality::Fast => RenderQuality::Fast,
+            Quality::Pretty => RenderQuality::Pretty,
+        }
+    }
+}
+
+fn render(scene: &PathBuf, camera: Option<&str>, size: usize, quality: Quality, out: &PathBuf) -> Result<()> {
+    let model = Arc::new(Model::from_xml_path(scene)?);
+    let mut data = Data::new(model.clone())?;
+    let mut r = Renderer::new(model, size, size, quality.into())?;
+    let img = match camera {
+        Some(c) => r.render_camera(&mut data, c)?,
+        None => r.render_overview(&mut data)?,
+    };
+    img.save(out).with_context(|| format!("{}: cannot write the image", out.display()))?;
+    println!("wrote {} ({size}x{size}, {})", out.display(), camera.unwrap_or("overview camera"));
+    Ok(())
+}
+
+fn bench(b: Bench) -> Result<()> {
+    let machine = cog::bench::machine_description();
+    match b {
+        Bench::Physics { scene, seconds } => {
+            let r = cog::bench::physics(&scene, Duration::from_secs_f64(seconds))?;
+            println!("machine: {machine}");
+            println!("| scene | mj_step per second (1 thread) |\n|---|---|");
+            println!("| {} | {:.0} |", scene.display(), r);
+        }
+        Bench::Render { scene, camera, sizes, seconds } => {
+            println!("machine: {machine}");
+            println!("| scene | camera | size | quality | frames per second (1 thread) |\n|---|---|---|---|---|");
+            for q in [RenderQuality::Fast, RenderQuality::Pretty] {
+                for &s in &sizes {
+                    let fps = cog::bench::render(&scene, Some(&camera), s, q, Duration::from_secs_f64(seconds))?;
+                    println!("| {} | {camera} | {s}x{s} | {q:?} | {fps:.0} |", scene.display());
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render { scene, camera, size, quality, out } => render(&scene, camera.as_deref(), size, quality, &out),
+        Command::Bench(b) => bench(b),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
