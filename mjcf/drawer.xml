@@ -50,7 +50,7 @@
 
   <worldbody>
     <light pos="0.3 0 1.2" dir="0 0 -1" diffuse="0.5 0.5 0.5" castshadow="false"/>
-    <geom name="table" class="scene" type="plane" size="0.45 0.55 0.01" pos="0.25 0 0"
+    <geom name="table" class="scene" type="plane" size="0.45 0.55 0.1" pos="0.25 0 0"
           material="table"/>
 
     <!-- cabinet: static carcass; drawer frames sit on its front plane (world y = 0.15) -->
@@ -100,7 +100,7 @@
     </body>
 
     <!-- tray: 12 x 12 cm inside, 30 mm walls; static -->
-    <body name="tray" childclass="tray" pos="0.24 -0.13 0">
+    <body name="tray" childclass="tray" pos="0.22 -0.13 0">
       <geom name="tray_floor" size="0.07 0.07 0.005" pos="0 0 0.005"/>
       <geom size="0.005 0.07 0.015" pos="0.065 0 0.025"/>
       <geom size="0.005 0.07 0.015" pos="-0.065 0 0.025"/>
@@ -116,21 +116,23 @@
       <site name="target_object" size="0.004" group="3"/>
     </body>
 
-    <!-- obstruction: bottle-sized cylinder, r 30 mm, 100 mm tall, 100 g; parked out of the way
-         (see obstruction_parked); blocked-2 places it in front of the bottom handle -->
-    <body name="obstruction" childclass="scene" pos="0.36 -0.15 0.05">
+    <!-- obstruction: bottle-sized cylinder, r 30 mm, 100 mm tall, 250 g (the arm's payload),
+         friction 2 (rubbery): with mu 1 or 100 g the hooked drawer simply shoves it aside and opens
+         fully; with 250 g / mu 2 the pull stalls at ~40 % open.  Parked out of the way
+         (obstruction_parked); blocked-2 stands it in front of the bottom handle. -->
+    <body name="obstruction" childclass="scene" pos="0.10 -0.30 0.05">
       <freejoint name="obstruction_free"/>
-      <geom name="obstruction" type="cylinder" size="0.03 0.05" mass="0.1" rgba="0.85 0.2 0.2 1"/>
+      <geom name="obstruction" type="cylinder" size="0.03 0.05" mass="0.25" friction="2 0.005 0.0001" rgba="0.85 0.2 0.2 1"/>
       <site name="obstruction" size="0.004" group="3"/>
     </body>
 
     <!-- distractors for prior data: 40 mm tall cylinder (r 18 mm, 40 g) and a 30 mm cube (35 g) -->
-    <body name="distractor_0" childclass="scene" pos="0.35 -0.02 0.02">
+    <body name="distractor_0" childclass="scene" pos="0.35 -0.05 0.02">
       <freejoint name="distractor_0_free"/>
       <geom name="distractor_0" type="cylinder" size="0.018 0.02" mass="0.04" rgba="0.9 0.8 0.15 1"/>
       <site name="distractor_0" size="0.004" group="3"/>
     </body>
-    <body name="distractor_1" childclass="scene" pos="0.24 0.03 0.015">
+    <body name="distractor_1" childclass="scene" pos="0.35 -0.10 0.015">
       <freejoint name="distractor_1_free"/>
       <geom name="distractor_1" type="box" size="0.015 0.015 0.015" mass="0.035" rgba="0.6 0.3 0.8 1"/>
       <site name="distractor_1" size="0.004" group="3"/>
@@ -156,10 +158,10 @@
     <!-- blocked 2: obstruction centre (world) in front of the closed bottom drawer's handle -->
     <numeric name="obstruction_blocking" data="0.33 0.055 0.05"/>
     <!-- otherwise the obstruction stands here, off the drawer's path -->
-    <numeric name="obstruction_parked" data="0.36 -0.15 0.05"/>
+    <numeric name="obstruction_parked" data="0.10 -0.30 0.05"/>
     <!-- distractor spawn box (xy, world), and their centre heights -->
-    <numeric name="distractor_region_low" data="0.30 -0.10"/>
-    <numeric name="distractor_region_high" data="0.38 0.02"/>
+    <numeric name="distractor_region_low" data="0.32 -0.12"/>
+    <numeric name="distractor_region_high" data="0.38 -0.03"/>
     <numeric name="distractor_half_height" data="0.02 0.015"/>
     <!-- success: target_object above this z and within radius of site ee -->
     <numeric name="drawer_success" data="0.10 0.10"/>
@@ -170,8 +172,27 @@
          target_object, obstruction, distractor_0, distractor_1 (pos xyz + quat wxyz each) -->
     <key name="neutral"
          qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0 0
-               0.33 0.205 0.0275 1 0 0 0   0.36 -0.15 0.05 1 0 0 0
-               0.35 -0.02 0.02 1 0 0 0     0.24 0.03 0.015 1 0 0 0"
+               0.33 0.205 0.0275 1 0 0 0   0.10 -0.30 0.05 1 0 0 0
+               0.35 -0.05 0.02 1 0 0 0     0.35 -0.10 0.015 1 0 0 0"
+         ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
+    <!-- training condition: bottom drawer fully open, target in it at (0.33, 0.105) -->
+    <key name="open_drawer"
+         qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0.10 0
+               0.33 0.105 0.0275 1 0 0 0   0.10 -0.30 0.05 1 0 0 0
+               0.35 -0.05 0.02 1 0 0 0     0.35 -0.10 0.015 1 0 0 0"
+         ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
+    <!-- "neutral" above is the closed-drawer condition -->
+    <!-- blocked 1: top drawer open, its floor over the bottom drawer's handle -->
+    <key name="blocked_top"
+         qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0 0.10
+               0.33 0.205 0.0275 1 0 0 0   0.10 -0.30 0.05 1 0 0 0
+               0.35 -0.05 0.02 1 0 0 0     0.35 -0.10 0.015 1 0 0 0"
+         ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
+    <!-- blocked 2: bottle in front of the closed bottom drawer's handle (obstruction_blocking) -->
+    <key name="blocked_obstruction"
+         qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0 0
+               0.33 0.205 0.0275 1 0 0 0   0.33 0.055 0.05 1 0 0 0
+               0.35 -0.05 0.02 1 0 0 0     0.35 -0.10 0.015 1 0 0 0"
          ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
   </keyframe>
 </mujoco>

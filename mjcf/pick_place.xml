@@ -33,7 +33,7 @@
   <worldbody>
     <light pos="0.3 0 1.2" dir="0 0 -1" diffuse="0.5 0.5 0.5" castshadow="false"/>
     <!-- table top: a plane at z = 0 (cylinders on boxes get one contact point in 2.2.2) -->
-    <geom name="table" class="scene" type="plane" size="0.45 0.55 0.01" pos="0.25 0 0"
+    <geom name="table" class="scene" type="plane" size="0.45 0.55 0.1" pos="0.25 0 0"
           material="table"/>
 
     <!-- tray: 12 x 12 cm inside, 5 mm floor, 30 mm walls; static -->
@@ -77,5 +77,11 @@
     <key name="neutral"
          qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0.30 0.08 0.0175 1 0 0 0"
          ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
+    <!-- "object in gripper" (training condition): arm neutral, cube centred on site ee
+         (0.28, 0, 0.17), fingers on its faces (0.0164 = half-width 0.0175 less contact
+         penetration), gripper ctrl closed -->
+    <key name="object_in_gripper"
+         qpos="0 -0.0673 0.2176 0 1.4205 0 0.0164 0.0164  0.28 0 0.17 1 0 0 0"
+         ctrl="0 -0.0673 0.2176 0 1.4205 0 0"/>
   </keyframe>
 </mujoco>

@@ -1,6 +1,8 @@
 //! Benchmarks behind `cog bench`: measured on the machine at hand, printed as a table.
 
+use crate::env::{Action, Environment, ObsMode, TaskKind};
 use crate::mujoco::{Data, Model, RenderQuality, Renderer};
+use rand::{Rng, SeedableRng};
 use anyhow::Result;
 use std::path::Path;
 use std::sync::Arc;
@@ -67,4 +69,43 @@ pub fn machine_description() -> String {
         .unwrap_or_else(|| "unknown CPU".into());
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     format!("{cpu}, {cores} cores available")
+}
+
+/// Environment throughput, and where the time goes.
+pub struct EnvRate {
+    pub steps_per_second: f64,
+    /// Microseconds per control step spent in physics and the controller.
+    pub physics_us: f64,
+    /// Microseconds per control step spent rendering the agent image (0 in `state` mode).
+    pub render_us: f64,
+}
+
+/// Control steps per second with random actions (episodes of the task's length, cycling through
+/// its initial conditions). Physics and rendering are timed apart by measuring the rendering of
+/// one agent frame per step on its own.
+pub fn env(task: TaskKind, obs: ObsMode, budget: Duration) -> Result<EnvRate> {
+    let mut env = Environment::new(task, obs)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let conditions = task.conditions();
+    let mut episode = 0u64;
+    env.reset(conditions[0], 0)?;
+    let steps_per_second = rate(budget, || {
+        if env.t() >= env.episode_len() {
+            episode += 1;
+            env.reset(conditions[episode as usize % conditions.len()], episode)?;
+        }
+        let a: Action = std::array::from_fn(|i| if i == 7 { -1.0 } else { rng.gen_range(-1.0..1.0) });
+        env.step(&a)?;
+        Ok(())
+    })?;
+    let render_us = match obs {
+        ObsMode::State => 0.0,
+        ObsMode::Pixels => {
+            let mut r = Renderer::new(env.sim.model.clone(), crate::env::IMAGE_SIZE, crate::env::IMAGE_SIZE, RenderQuality::Fast)?;
+            let cam = env.sim.model.camera(crate::env::AGENT_CAMERA)?;
+            let mut buf = vec![0u8; crate::env::IMAGE_SIZE * crate::env::IMAGE_SIZE * 3];
+            1e6 / rate(budget / 3, || Ok(r.render_camera_id_into(&mut env.sim.data, cam, &mut buf)?))?
+        }
+    };
+    Ok(EnvRate { steps_per_second, physics_us: 1e6 / steps_per_second - render_us, render_us })
 }

@@ -2,8 +2,10 @@
 //! connects new skills to past experience, on a simulated WidowX 250 in MuJoCo 2.2.
 //!
 //! Layers, bottom up: [`mujoco`] (the FFI layer, the only `unsafe`), [`device`] (where tensors
-//! live), [`bench`] (the measured figures the README quotes).
+//! live), [`learn`] (CQL, SAC and BC in tch), [`bench`] (the measured figures the README quotes).
 
 pub mod bench;
 pub mod device;
+pub mod learn;
+pub mod env;
 pub mod mujoco;

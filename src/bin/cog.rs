@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use cog::env::{Environment, ObsMode, TaskKind};
 use cog::mujoco::{Data, Model, RenderQuality, Renderer};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -19,15 +20,28 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render one frame of an MJCF scene to a PNG file.
+    /// Render one frame of an MJCF scene, or of a task in an initial condition, to a PNG file.
     ///
-    /// Renders the scene's initial state (after one forward pass) from a named fixed camera, or,
-    /// without --camera, from a free camera that frames the whole model.
+    /// With --scene: the scene's initial state (after one forward pass) from a named fixed
+    /// camera, or, without --camera, from a free camera that frames the whole model.
+    /// With --task and --condition: the first frame of an episode from that initial condition
+    /// (seeded by --seed), seen by the agent's camera.
+    #[command(group(clap::ArgGroup::new("what").required(true).args(["scene", "task"])))]
     Render {
         /// The MJCF file to load.
         #[arg(long, value_name = "FILE.xml")]
-        scene: PathBuf,
-        /// A camera defined in the scene (omit for an overview camera).
+        scene: Option<PathBuf>,
+        /// A task: pick_place or drawer.
+        #[arg(long, value_enum, requires = "condition")]
+        task: Option<TaskKind>,
+        /// The task's initial condition (pick_place: object_in_gripper, object_on_table; drawer:
+        /// open_drawer, closed_drawer, blocked_top_open, blocked_obstacle).
+        #[arg(long, value_name = "NAME")]
+        condition: Option<String>,
+        /// Seed of the episode's random offsets (with --task).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// A camera defined in the scene (omit for an overview camera; tasks use `agent`).
         #[arg(long, value_name = "NAME")]
         camera: Option<String>,
         /// Image width and height in pixels.
@@ -68,6 +82,29 @@ enum Bench {
         #[arg(long, default_value_t = 2.0)]
         seconds: f64,
     },
+    /// Environment control steps per second for a task (physics + IK, and rendering, apart).
+    Env {
+        #[arg(long, value_enum, default_value_t = TaskKind::Drawer)]
+        task: TaskKind,
+        /// `state` (physics and control only) or `pixels` (plus the 48×48 agent image).
+        #[arg(long, value_enum, default_value_t = ObsMode::State)]
+        obs: ObsMode,
+        /// Seconds to measure for.
+        #[arg(long, default_value_t = 3.0)]
+        seconds: f64,
+    },
+    /// Milliseconds per learner gradient step (CQL, SAC, BC) at batch 256, on random data.
+    Learner {
+        /// `pixels` (the paper's image network) or `state` (256×3 MLPs on a 10-dim vector).
+        #[arg(long, default_value = "state", value_parser = ["pixels", "state"])]
+        obs: String,
+        /// libtorch intra-op threads.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Timed gradient steps per learner (after 2 warm-up steps).
+        #[arg(long, default_value_t = 20)]
+        steps: usize,
+    },
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -83,6 +120,21 @@ impl From<Quality> for RenderQuality {
             Quality::Pretty => RenderQuality::Pretty,
         }
     }
+}
+
+fn render_task(task: TaskKind, condition: &str, seed: u64, size: usize, quality: Quality, out: &PathBuf) -> Result<()> {
+    let mut env = Environment::new(task, ObsMode::State)?;
+    env.reset(condition, seed)?;
+    let img = match quality {
+        Quality::Pretty => env.render_view(size)?,
+        Quality::Fast => {
+            let model = env.sim.model.clone();
+            Renderer::new(model, size, size, RenderQuality::Fast)?.render_camera(&mut env.sim.data, cog::env::AGENT_CAMERA)?
+        }
+    };
+    img.save(out).with_context(|| format!("{}: cannot write the image", out.display()))?;
+    println!("wrote {} ({size}x{size}, task {}, condition {condition}, seed {seed}, camera agent)", out.display(), task.name());
+    Ok(())
 }
 
 fn render(scene: &PathBuf, camera: Option<&str>, size: usize, quality: Quality, out: &PathBuf) -> Result<()> {
@@ -117,6 +169,27 @@ fn bench(b: Bench) -> Result<()> {
                 }
             }
         }
+        Bench::Env { task, obs, seconds } => {
+            let r = cog::bench::env(task, obs, Duration::from_secs_f64(seconds))?;
+            println!("machine: {machine}");
+            println!("| task | observation | steps/s (1 thread) | of which physics+control | of which rendering |\n|---|---|---|---|---|");
+            println!(
+                "| {} | {} | {:.0} | {:.0} µs/step | {:.0} µs/step |",
+                task.name(),
+                if obs == ObsMode::Pixels { "pixels" } else { "state" },
+                r.steps_per_second,
+                r.physics_us,
+                r.render_us
+            );
+        }
+        Bench::Learner { obs, threads, steps } => {
+            let rows = cog::learn::bench::learner(obs == "pixels", threads, steps)?;
+            println!("machine: {machine}");
+            println!("| learner | observation | threads | ms per gradient step (batch 256) |\n|---|---|---|---|");
+            for (name, ms) in rows {
+                println!("| {name} | {obs} | {threads} | {ms:.1} |");
+            }
+        }
     }
     Ok(())
 }
@@ -124,7 +197,11 @@ fn bench(b: Bench) -> Result<()> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render { scene, camera, size, quality, out } => render(&scene, camera.as_deref(), size, quality, &out),
+        Command::Render { scene, task, condition, seed, camera, size, quality, out } => match (scene, task) {
+            (Some(scene), _) => render(&scene, camera.as_deref(), size, quality, &out),
+            (None, Some(task)) => render_task(task, condition.as_deref().unwrap_or_default(), seed, size, quality, &out),
+            (None, None) => unreachable!("clap requires --scene or --task"),
+        },
         Command::Bench(b) => bench(b),
     };
     match result {

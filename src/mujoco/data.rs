@@ -174,7 +174,17 @@ impl Data {
         }
     }
 
-    /// The contacts found by the last step or forward pass.
+    /// The geom pairs of the contacts found by the last step or forward pass (no forces computed,
+    /// nothing allocated).
+    pub fn contact_pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let d = self.raw();
+        (0..d.ncon.max(0) as usize).map(move |i| {
+            let c = unsafe { &*d.contact.add(i) };
+            (c.geom1 as usize, c.geom2 as usize)
+        })
+    }
+
+    /// The contacts found by the last step or forward pass, with their normal forces.
     pub fn contacts(&self) -> Vec<Contact> {
         let d = self.raw();
         let n = d.ncon.max(0) as usize;

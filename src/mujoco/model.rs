@@ -263,6 +263,10 @@ impl Model {
             }
         }
     }
+    /// Viscous damping of degree of freedom `dof` (N·m·s/rad or N·s/m).
+    pub fn dof_damping(&self, dof: usize) -> f64 {
+        unsafe { *self.raw().dof_damping.add(dof) }
+    }
     /// Control range `[lo, hi]` of actuator `a`, or `None` when unlimited.
     pub fn actuator_ctrlrange(&self, a: usize) -> Option<[f64; 2]> {
         let m = self.raw();

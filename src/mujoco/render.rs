@@ -44,6 +44,8 @@ pub struct Renderer {
 unsafe impl Send for Renderer {}
 
 static LLVMPIPE_THREADS: Once = Once::new();
+const FAST_SLICES: i32 = 8;
+const FAST_STACKS: i32 = 4;
 
 impl Renderer {
     pub fn new(model: Arc<Model>, width: usize, height: usize, quality: RenderQuality) -> Result<Renderer> {
@@ -103,6 +105,11 @@ impl Renderer {
                 RenderQuality::Fast => {
                     m.vis.quality.offsamples = 0;
                     m.vis.quality.shadowsize = 0;
+                    // Coarser built-in meshes for capsules, cylinders and spheres: at 48×48 the
+                    // image is the same to the eye, and llvmpipe is vertex-bound here.
+                    m.vis.quality.numslices = FAST_SLICES;
+                    m.vis.quality.numstacks = FAST_STACKS;
+                    m.vis.quality.numquads = 1;
                 }
                 RenderQuality::Pretty => {
                     m.vis.quality.offsamples = 4;

@@ -1,0 +1,117 @@
+//! Pick-and-place: put the object in the tray. Training condition: the object starts in the
+//! gripper; novel condition: it starts on the table and must first be grasped.
+
+use super::robot::Gripper;
+use super::task::{Task, TaskKind};
+use super::Sim;
+use anyhow::{anyhow, Result};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// How far the arm's waist (and so the object held) is turned at random in `object_in_gripper`.
+const WAIST_JITTER: f64 = 0.12;
+/// Random yaw of the object on the table (rad).
+const TABLE_YAW: f64 = std::f64::consts::FRAC_PI_4;
+
+pub struct PickPlace {
+    object: usize,
+    object_geoms: Vec<usize>,
+    pads: Vec<usize>,
+    tray: usize,
+    tray_radius: f64,
+    tray_max_z: f64,
+    table_low: [f64; 2],
+    table_high: [f64; 2],
+    half_height: f64,
+}
+
+pub(super) fn pair(v: &[f64], name: &str, source: &str) -> Result<[f64; 2]> {
+    v.try_into().map_err(|_| anyhow!("{source}: custom numeric '{name}' must have 2 numbers, has {}", v.len()))
+}
+
+pub(super) fn yaw_quat(yaw: f64) -> [f64; 4] {
+    [(yaw / 2.0).cos(), 0.0, 0.0, (yaw / 2.0).sin()]
+}
+
+impl PickPlace {
+    pub fn new(sim: &Sim) -> Result<PickPlace> {
+        let m = &sim.model;
+        let src = m.source();
+        let object = m.body("object")?;
+        let [tray_radius, tray_max_z] = pair(m.numeric("tray_success")?, "tray_success", src)?;
+        Ok(PickPlace {
+            object,
+            object_geoms: sim.body_geoms(object),
+            pads: vec![m.geom("left_pad")?, m.geom("right_pad")?],
+            tray: m.site("tray_center")?,
+            tray_radius,
+            tray_max_z,
+            table_low: pair(m.numeric("object_on_table_low")?, "object_on_table_low", src)?,
+            table_high: pair(m.numeric("object_on_table_high")?, "object_on_table_high", src)?,
+            half_height: m.numeric("object_half_height")?[0],
+        })
+    }
+
+    fn tray_distance(&self, sim: &Sim) -> f64 {
+        let o = sim.data.xpos(self.object);
+        let t = sim.data.site_xpos(self.tray);
+        ((o[0] - t[0]).powi(2) + (o[1] - t[1]).powi(2)).sqrt()
+    }
+}
+
+impl Task for PickPlace {
+    fn kind(&self) -> TaskKind {
+        TaskKind::PickPlace
+    }
+
+    fn set_up(&mut self, sim: &mut Sim, condition: usize, rng: &mut ChaCha8Rng) -> Result<()> {
+        match TaskKind::PickPlace.conditions()[condition] {
+            "object_in_gripper" => {
+                // The keyframe holds the fingers' resting opening on the object; turn the whole
+                // arm (and the object with it) by a random waist angle.
+                sim.reset_to("object_in_gripper")?;
+                let fingers = sim.robot.finger_opening(&sim.data);
+                let mut q = sim.robot.neutral;
+                let yaw = rng.gen_range(-WAIST_JITTER..=WAIST_JITTER);
+                q[0] += yaw;
+                sim.robot.set_arm(&mut sim.data, &q, Gripper::Closed);
+                sim.robot.set_fingers(&mut sim.data, fingers);
+                let ee = sim.robot.ee_pos(&sim.data);
+                sim.set_free_body("object_free", ee, yaw_quat(yaw))?;
+            }
+            "object_on_table" => {
+                sim.reset_to("neutral")?;
+                let x = rng.gen_range(self.table_low[0]..=self.table_high[0]);
+                let y = rng.gen_range(self.table_low[1]..=self.table_high[1]);
+                let yaw = rng.gen_range(-TABLE_YAW..=TABLE_YAW);
+                sim.set_free_body("object_free", [x, y, self.half_height], yaw_quat(yaw))?;
+            }
+            other => unreachable!("condition {other} is listed but not set up"),
+        }
+        Ok(())
+    }
+
+    fn state_names(&self) -> &'static [&'static str] {
+        &["object_x", "object_y", "object_z", "object_qw", "object_qx", "object_qy", "object_qz"]
+    }
+
+    fn state_features(&self, sim: &Sim, out: &mut Vec<f32>) {
+        out.extend(sim.data.xpos(self.object).iter().map(|&v| v as f32));
+        out.extend(sim.data.xquat(self.object).iter().map(|&v| v as f32));
+    }
+
+    fn event_names(&self) -> &'static [&'static str] {
+        &["object_grasped", "object_lifted", "object_height", "tray_distance", "object_in_tray"]
+    }
+
+    fn evaluate(&self, sim: &Sim, events: &mut Vec<f32>) -> bool {
+        let z = sim.data.xpos(self.object)[2];
+        let grasped = self.pads.iter().all(|&p| sim.touching(&[p], &self.object_geoms));
+        let lifted = grasped && z > self.half_height + 0.02;
+        let dist = self.tray_distance(sim);
+        let in_tray = dist < self.tray_radius && z < self.tray_max_z;
+        events.clear();
+        events.extend([grasped as u8 as f32, lifted as u8 as f32, z as f32, dist as f32, in_tray as u8 as f32]);
+        in_tray
+    }
+}

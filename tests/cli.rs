@@ -1,0 +1,47 @@
+//! The `cog` command line as a user meets it: outputs, exit codes and one-line errors.
+
+use std::process::Command;
+
+fn cog(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_cog")).args(args).output().expect("cog runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn render_writes_a_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("frame.png");
+    let (code, stdout, stderr) =
+        cog(&["render", "--scene", "mjcf/test_scene.xml", "--camera", "overview", "--size", "64", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("wrote"));
+    let img = image::open(&out).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (64, 64));
+}
+
+#[test]
+fn render_errors_are_one_line_with_status_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.png");
+    let out = out.to_str().unwrap();
+    let (code, _, stderr) = cog(&["render", "--scene", "mjcf/missing.xml", "--out", out]);
+    assert_eq!(code, 1);
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("mjcf/missing.xml"), "{stderr}");
+
+    let bad = dir.path().join("bad.xml");
+    std::fs::write(&bad, "<mujoco><worldbody><geom type='nonsense'/></worldbody></mujoco>").unwrap();
+    let (code, _, stderr) = cog(&["render", "--scene", bad.to_str().unwrap(), "--out", out]);
+    assert_eq!(code, 1);
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("bad.xml"), "{stderr}");
+
+    let (code, _, stderr) = cog(&["render", "--scene", "mjcf/test_scene.xml", "--camera", "nope", "--out", out]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("camera") && stderr.contains("nope"), "{stderr}");
+    assert!(!std::path::Path::new(out).exists(), "nothing written on error");
+}
