@@ -6,7 +6,7 @@
 <mujoco model="cog_pick_place">
   <include file="widowx250.xml"/>
 
-  <size njmax="1000" nconmax="200"/>
+  <size njmax="300" nconmax="80"/>
 
   <visual>
     <global offwidth="1024" offheight="1024"/>

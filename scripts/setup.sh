@@ -10,6 +10,8 @@
 #
 # Afterwards `cargo build --release` finds everything through .cargo/config.toml: no variables to export.
 set -euo pipefail
+# Debian 12 marks its python3 "externally managed"; we only install into folders of this checkout.
+export PIP_BREAK_SYSTEM_PACKAGES=1 PIP_ROOT_USER_ACTION=ignore
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 TORCH_VERSION=2.11.0
@@ -99,5 +101,12 @@ else
     esac
     echo "$want" > "$stamp"
     say "libtorch $TORCH_VERSION ($MODE) ready in $LIBTORCH"
+fi
+# --- numpy, for the test that reads a dataset from Python ------------------------------------
+if [ ! -f "$DEPS/numpy/numpy/__init__.py" ]; then
+    say "pip install numpy into $DEPS/numpy (the tests read datasets from Python with it)"
+    python3 -m pip install -q --disable-pip-version-check --target "$DEPS/numpy" numpy
+else
+    say "numpy already in $DEPS/numpy"
 fi
 say "done: build with 'cargo build --release'"

@@ -2,7 +2,10 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use cog::data::collect::{default_policies, CollectSpec};
+use cog::data::{DataKind, Dataset, PolicyShare};
 use cog::env::{Environment, ObsMode, TaskKind};
+use cog::rollout::{Actor, RolloutOptions, Scripted};
 use cog::mujoco::{Data, Model, RenderQuality, Renderer};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -54,9 +57,72 @@ enum Command {
         #[arg(long, value_name = "FILE.png")]
         out: PathBuf,
     },
+    /// Collect a dataset with scripted policies (prior: no rewards used; task: rewarded).
+    ///
+    /// Episodes run in parallel (one environment per worker) and stream into one .npz file,
+    /// written as FILE.partial and renamed when complete. The same arguments and seed give the
+    /// same bytes, whatever the worker count. Prints each policy's success rate.
+    Collect {
+        #[arg(long, value_enum)]
+        task: TaskKind,
+        #[arg(long, value_enum)]
+        kind: DataKind,
+        #[arg(long, value_enum, default_value_t = ObsMode::State)]
+        obs: ObsMode,
+        /// At least this many transitions (rounded up to whole episodes).
+        #[arg(long)]
+        transitions: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Policy mixture as NAME=WEIGHT,... (default: the paper's composition for the task and kind).
+        #[arg(long, value_name = "NAME=W,...")]
+        policies: Option<String>,
+        /// Episode length in control steps (default: the task's, 40 pick-place, 80 drawer).
+        #[arg(long)]
+        episode_len: Option<usize>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        workers: Option<usize>,
+        #[arg(long, value_name = "FILE.npz")]
+        out: PathBuf,
+    },
+    /// Inspect a dataset file.
+    #[command(subcommand)]
+    Dataset(DatasetCmd),
+    /// Record episodes of a policy as image sequences: frames, contact sheet, GIF and a CSV.
+    Rollout {
+        #[arg(long, value_enum)]
+        task: TaskKind,
+        #[arg(long, value_name = "NAME")]
+        condition: String,
+        /// `scripted:NAME` (see `cog collect --help`) or a policy checkpoint file.
+        #[arg(long, value_name = "scripted:NAME|CHECKPOINT")]
+        policy: String,
+        #[arg(long, default_value_t = 1)]
+        episodes: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Size of the large view in pixels (the agent view is always 48×48).
+        #[arg(long, default_value_t = 256)]
+        size: usize,
+        /// Skip the numbered per-frame PNGs (contact sheet, GIF and CSV are still written).
+        #[arg(long)]
+        no_frames: bool,
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+    },
     /// Measure speed on this machine (one thread) and print a table.
     #[command(subcommand)]
     Bench(Bench),
+}
+
+#[derive(Subcommand)]
+enum DatasetCmd {
+    /// Size, episodes, success rates, reward counts and the metadata of a dataset.
+    Info {
+        #[arg(value_name = "FILE.npz")]
+        file: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -120,6 +186,59 @@ impl From<Quality> for RenderQuality {
             Quality::Pretty => RenderQuality::Pretty,
         }
     }
+}
+
+fn parse_policies(s: &str) -> Result<Vec<PolicyShare>> {
+    s.split(',')
+        .filter(|p| !p.trim().is_empty())
+        .map(|p| {
+            let (name, w) = p.split_once('=').map(|(n, w)| (n, Some(w))).unwrap_or((p, None));
+            let weight = match w {
+                Some(w) => w.trim().parse::<f64>().map_err(|_| anyhow::anyhow!("--policies: weight '{w}' of '{name}' is not a number"))?,
+                None => 1.0,
+            };
+            Ok(PolicyShare { name: name.trim().to_string(), weight })
+        })
+        .collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, seed: u64, policies: Option<String>,
+           episode_len: Option<usize>, workers: Option<usize>, out: &PathBuf) -> Result<()> {
+    let policies = match policies {
+        Some(p) => parse_policies(&p)?,
+        None => default_policies(task, kind),
+    };
+    let workers = workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let spec = CollectSpec { task, kind, obs, transitions, seed, policies, episode_len: episode_len.unwrap_or(task.episode_len()), workers };
+    let r = cog::data::collect::collect(&spec, out, std::io::IsTerminal::is_terminal(&std::io::stderr()))?;
+    println!(
+        "wrote {}: {} episodes, {} transitions in {:.1} s ({:.0} transitions/s, {} workers)",
+        r.path.display(), r.episodes, r.transitions, r.seconds, r.transitions_per_second(), workers
+    );
+    println!("| policy | episodes | success rate |\n|---|---|---|");
+    for p in &r.policies {
+        if p.episodes > 0 {
+            println!("| {} | {} | {:.1} % |", p.name, p.episodes, 100.0 * p.successes as f64 / p.episodes as f64);
+        }
+    }
+    Ok(())
+}
+
+fn rollout(task: TaskKind, condition: &str, policy: &str, episodes: usize, seed: u64, size: usize, frames: bool, out: &PathBuf) -> Result<()> {
+    task.condition_index(condition)?;
+    let mut env = Environment::new(task, ObsMode::State)?;
+    let mut actor: Box<dyn Actor> = match policy.strip_prefix("scripted:") {
+        Some(name) => Box::new(Scripted(cog::scripted::make(name)?)),
+        None => anyhow::bail!(
+            "--policy {policy}: learned-policy checkpoints are not supported yet; use scripted:NAME"
+        ),
+    };
+    let opts = RolloutOptions { condition: condition.to_string(), episodes, seed, view_size: size, frames };
+    let eps = cog::rollout::record(&mut env, actor.as_mut(), &opts, out)?;
+    let ok = eps.iter().filter(|e| e.success_at_end).count();
+    println!("wrote {} episodes under {} (success at the end: {ok}/{})", eps.len(), out.display(), eps.len());
+    Ok(())
 }
 
 fn render_task(task: TaskKind, condition: &str, seed: u64, size: usize, quality: Quality, out: &PathBuf) -> Result<()> {
@@ -203,6 +322,13 @@ fn main() -> ExitCode {
             (None, None) => unreachable!("clap requires --scene or --task"),
         },
         Command::Bench(b) => bench(b),
+        Command::Collect { task, kind, obs, transitions, seed, policies, episode_len, workers, out } => {
+            collect(task, kind, obs, transitions, seed, policies, episode_len, workers, &out)
+        }
+        Command::Dataset(DatasetCmd::Info { file }) => Dataset::open(&file).and_then(|d| d.info()).map(|s| print!("{s}")),
+        Command::Rollout { task, condition, policy, episodes, seed, size, no_frames, out } => {
+            rollout(task, &condition, &policy, episodes, seed, size, !no_frames, &out)
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

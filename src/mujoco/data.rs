@@ -78,6 +78,14 @@ impl Data {
         unsafe { std::slice::from_raw_parts(self.raw().qfrc_bias, self.model.nv()) }
     }
 
+    /// Number of active contacts and of constraint rows after the last step.
+    pub fn ncon(&self) -> usize {
+        self.raw().ncon.max(0) as usize
+    }
+    pub fn nefc(&self) -> usize {
+        self.raw().nefc.max(0) as usize
+    }
+
     pub fn time(&self) -> f64 {
         self.raw().time
     }
@@ -124,6 +132,17 @@ impl Data {
                     what: what.to_string(),
                     time: self.time(),
                 });
+            }
+        }
+        // A full contact or constraint buffer silently drops contacts: objects would pass
+        // through each other. Refuse instead, saying which setting to raise.
+        let full = [
+            (sys::mjWARN_CONTACTFULL, "contact buffer full: raise <size nconmax>"),
+            (sys::mjWARN_CNSTRFULL, "constraint buffer full: raise <size njmax>"),
+        ];
+        for (k, what) in full {
+            if w[k as usize].number > 0 {
+                return Err(MjError::Unstable { model: self.model.source().to_string(), what: what.to_string(), time: self.time() });
             }
         }
         Ok(())

@@ -1,0 +1,203 @@
+//! Datasets: round trip, determinism across worker counts, refusal of truncated or interrupted
+//! files, and that Python reads them with numpy alone.
+
+use cog::data::collect::{collect, CollectSpec};
+use cog::data::{DataKind, Dataset, DatasetWriter, EpisodeRecord, Metadata, PolicyShare, FORMAT, FORMAT_VERSION};
+use cog::env::{ObsMode, Observation, TaskKind};
+use std::path::Path;
+
+fn synthetic_meta(episodes: usize, t: usize, dim: usize) -> Metadata {
+    Metadata {
+        format: FORMAT.into(),
+        format_version: FORMAT_VERSION,
+        task: "pick_place".into(),
+        kind: DataKind::Task,
+        obs_mode: "state".into(),
+        seed: 0,
+        episode_len: t,
+        episodes,
+        transitions: episodes * t,
+        policies: vec![PolicyShare { name: "a".into(), weight: 1.0 }, PolicyShare { name: "b".into(), weight: 2.0 }],
+        conditions: vec!["object_in_gripper".into(), "object_on_table".into()],
+        observation_layout: (0..dim).map(|i| format!("x{i}")).collect(),
+        robot_state_layout: (0..9).map(|i| format!("r{i}")).collect(),
+        event_names: vec!["e0".into(), "e1".into()],
+        created_by: "test".into(),
+    }
+}
+
+fn synthetic_episode(e: usize, t: usize, dim: usize) -> EpisodeRecord {
+    let v = |k: usize, j: usize| (e * 1000 + k * 10 + j) as f32 * 0.5;
+    EpisodeRecord {
+        observations: (0..=t)
+            .map(|k| Observation {
+                robot: std::array::from_fn(|j| v(k, j) + 0.25),
+                image: Vec::new(),
+                state: (0..dim).map(|j| v(k, j)).collect(),
+            })
+            .collect(),
+        actions: (0..t).map(|k| std::array::from_fn(|j| -v(k, j))).collect(),
+        rewards: (0..t).map(|k| (k == t - 1) as u8 as f32).collect(),
+        events: (0..t).map(|k| vec![k as f32, e as f32]).collect(),
+        policy: (e % 2) as u8,
+        condition: 1,
+        success: e % 3 == 0,
+    }
+}
+
+#[test]
+fn a_written_dataset_reads_back_identically() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("syn.npz");
+    let (episodes, t, dim) = (5, 7, 4);
+    let meta = synthetic_meta(episodes, t, dim);
+    let mut w = DatasetWriter::create(&path, meta.clone()).unwrap();
+    let eps: Vec<_> = (0..episodes).map(|e| synthetic_episode(e, t, dim)).collect();
+    for ep in &eps {
+        w.write_episode(ep).unwrap();
+    }
+    assert!(!path.exists(), "nothing under the final name before finish");
+    w.finish().unwrap();
+    let d = Dataset::open(&path).unwrap();
+    assert_eq!(d.meta, meta);
+    for (e, ep) in eps.iter().enumerate() {
+        for k in 0..t {
+            let i = e * t + k;
+            assert_eq!(d.state(d.obs_index[i] as usize), &ep.observations[k].state[..]);
+            assert_eq!(d.state(d.next_obs_index[i] as usize), &ep.observations[k + 1].state[..]);
+            assert_eq!(&d.actions[i * 8..(i + 1) * 8], &ep.actions[k][..]);
+            assert_eq!(d.rewards[i], ep.rewards[k]);
+            assert_eq!(d.event_value(i, 0), k as f32);
+            assert_eq!(d.event_value(i, 1), e as f32);
+            assert_eq!(&d.robot_states[d.obs_index[i] as usize * 9..][..9], &ep.observations[k].robot[..]);
+        }
+        assert_eq!(d.episode_starts[e], (e * t) as i64);
+        assert_eq!(d.episode_success[e], ep.success as u8);
+        assert_eq!(d.episode_policy[e], ep.policy);
+    }
+}
+
+#[test]
+fn an_unfinished_writer_leaves_only_a_partial_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("half.npz");
+    let mut w = DatasetWriter::create(&path, synthetic_meta(4, 3, 2)).unwrap();
+    w.write_episode(&synthetic_episode(0, 3, 2)).unwrap();
+    let err = w.finish().unwrap_err().to_string();
+    assert!(err.contains("1 of its 4 episodes"), "{err}");
+    assert!(!path.exists());
+    let err = Dataset::open(&path).unwrap_err().to_string();
+    assert!(err.contains("half.npz") && err.contains("interrupted"), "{err}");
+}
+
+#[test]
+fn truncated_and_corrupt_files_are_refused_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("full.npz");
+    let mut w = DatasetWriter::create(&path, synthetic_meta(3, 5, 3)).unwrap();
+    for e in 0..3 {
+        w.write_episode(&synthetic_episode(e, 5, 3)).unwrap();
+    }
+    w.finish().unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    for cut in [0, 100, bytes.len() / 2, bytes.len() - 1] {
+        let p = dir.path().join(format!("cut{cut}.npz"));
+        std::fs::write(&p, &bytes[..cut]).unwrap();
+        let err = Dataset::open(&p).unwrap_err().to_string();
+        assert!(err.contains(&format!("cut{cut}.npz")), "{err}");
+        assert!(err.contains("truncated") || err.contains("not a complete dataset"), "{err}");
+    }
+    // A file of the right length whose directory was damaged.
+    let mut bad = bytes.clone();
+    let n = bad.len();
+    bad[n - 60] ^= 0xff;
+    let p = dir.path().join("damaged.npz");
+    std::fs::write(&p, &bad).unwrap();
+    let err = Dataset::open(&p).unwrap_err().to_string();
+    assert!(err.contains("damaged.npz"), "{err}");
+    let err = Dataset::open(&dir.path().join("none.npz")).unwrap_err().to_string();
+    assert!(err.contains("none.npz") && err.contains("no such"), "{err}");
+}
+
+fn random_spec(obs: ObsMode, workers: usize) -> CollectSpec {
+    CollectSpec {
+        task: TaskKind::Drawer,
+        kind: DataKind::Prior,
+        obs,
+        transitions: 150,
+        seed: 11,
+        policies: vec![PolicyShare { name: "random".into(), weight: 1.0 }],
+        episode_len: 25,
+        workers,
+    }
+}
+
+#[test]
+fn same_seed_gives_the_same_bytes_whatever_the_worker_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.npz");
+    let b = dir.path().join("b.npz");
+    let r = collect(&random_spec(ObsMode::State, 2), &a, false).unwrap();
+    assert_eq!((r.episodes, r.transitions), (6, 150));
+    collect(&random_spec(ObsMode::State, 1), &b, false).unwrap();
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let mut other = random_spec(ObsMode::State, 2);
+    other.seed = 12;
+    collect(&other, &b, false).unwrap();
+    assert_ne!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "another seed, other data");
+    let d = Dataset::open(&a).unwrap();
+    assert_eq!(d.meta.state_dim(), 23);
+    assert!(d.rewards.iter().all(|&r| r == 0.0), "random actions never take the target out");
+}
+
+#[test]
+fn unknown_policies_are_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.npz");
+    let mut spec = random_spec(ObsMode::State, 1);
+    spec.policies = vec![PolicyShare { name: "teleport".into(), weight: 1.0 }];
+    let err = collect(&spec, &out, false).unwrap_err().to_string();
+    assert!(err.contains("teleport"), "{err}");
+    assert!(!out.exists() && !cog::data::npz::partial_path(&out).exists());
+}
+
+/// The numpy that scripts/setup.sh installs into .deps/numpy (or any numpy python3 finds).
+fn python_with_numpy() -> Option<std::process::Command> {
+    let local = Path::new(env!("CARGO_MANIFEST_DIR")).join(".deps/numpy");
+    let mut c = std::process::Command::new("python3");
+    if local.is_dir() {
+        c.env("PYTHONPATH", &local);
+    }
+    let ok = std::process::Command::new("python3")
+        .env("PYTHONPATH", &local)
+        .args(["-c", "import numpy"])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    ok.then_some(c)
+}
+
+#[test]
+fn python_reads_a_pixel_dataset_with_numpy_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("px.npz");
+    collect(&random_spec(ObsMode::Pixels, 2), &path, false).unwrap();
+    let d = Dataset::open(&path).unwrap();
+    let mut img = vec![0u8; 48 * 48 * 3];
+    d.read_image(d.next_obs_index[30] as usize, &mut img).unwrap();
+    let mut py = python_with_numpy().expect("python3 with numpy (scripts/setup.sh installs it into .deps/numpy)");
+    let script = r#"
+import sys, json, numpy as np
+d = np.load(sys.argv[1])
+m = json.loads(bytes(d["metadata"]))
+o = d["observations"]
+assert o.shape == (6 * 26, 48, 48, 3) and o.dtype == np.uint8, o.shape
+assert d["actions"].shape == (150, 8) and d["rewards"].shape == (150,)
+assert m["task"] == "drawer" and m["obs_mode"] == "pixels"
+sys.stdout.write(o[d["next_obs_index"][30]].tobytes().hex())
+"#;
+    let out = py.args(["-c", script, path.to_str().unwrap()]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let hex: String = img.iter().map(|b| format!("{b:02x}")).collect();
+    assert_eq!(String::from_utf8_lossy(&out.stdout), hex, "numpy sees the same image bytes");
+}
