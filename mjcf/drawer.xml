@@ -14,7 +14,7 @@
 <mujoco model="cog_drawer">
   <include file="widowx250.xml"/>
 
-  <size njmax="1500" nconmax="300"/>
+  <size njmax="500" nconmax="120"/>
 
   <visual>
     <global offwidth="1024" offheight="1024"/>
@@ -118,9 +118,9 @@
 
     <!-- obstruction: bottle-sized cylinder, r 30 mm, 100 mm tall, 250 g (the arm's payload),
          friction 2 (rubbery): with mu 1 or 100 g the hooked drawer simply shoves it aside and opens
-         fully; with 250 g / mu 2 the pull stalls at ~40 % open.  Parked out of the way
-         (obstruction_parked); blocked-2 stands it in front of the bottom handle. -->
-    <body name="obstruction" childclass="scene" pos="0.10 -0.30 0.05">
+         fully; with 250 g / mu 2 the pull stalls at ~40 % open.  Otherwise parked at a
+         random spot off the drawer's path (obstruction_parked_low/high); blocked-2 stands it in front of the bottom handle. -->
+    <body name="obstruction" childclass="scene" pos="0.35 -0.161 0.05">
       <freejoint name="obstruction_free"/>
       <geom name="obstruction" type="cylinder" size="0.03 0.05" mass="0.25" friction="2 0.005 0.0001" rgba="0.85 0.2 0.2 1"/>
       <site name="obstruction" size="0.004" group="3"/>
@@ -157,12 +157,19 @@
     <numeric name="target_object_in_drawer" data="0 0.055 0.0275"/>
     <!-- blocked 2: obstruction centre (world) in front of the closed bottom drawer's handle -->
     <numeric name="obstruction_blocking" data="0.33 0.055 0.05"/>
-    <!-- otherwise the obstruction stands here, off the drawer's path -->
-    <numeric name="obstruction_parked" data="0.10 -0.30 0.05"/>
+    <!-- otherwise the obstruction stands at a uniform random xy in this box (world), upright at the
+         z of obstruction_blocking: reachable, off the bottom drawer's path, clear of the tray
+         (wall outer face x 0.29) and of the distractor box (the bottle's surface stays >= 2 mm
+         from distractor_0); move_obstruction sets it down in the same box -->
+    <numeric name="obstruction_parked_low" data="0.33 -0.172"/>
+    <numeric name="obstruction_parked_high" data="0.37 -0.150"/>
     <!-- distractor spawn box (xy, world), and their centre heights -->
-    <numeric name="distractor_region_low" data="0.32 -0.12"/>
+    <numeric name="distractor_region_low" data="0.32 -0.10"/>
     <numeric name="distractor_region_high" data="0.38 -0.03"/>
     <numeric name="distractor_half_height" data="0.02 0.015"/>
+    <!-- an object "in the tray" (for the scripted distractor pick-and-place): centre within this
+         xy radius of tray_center and below this z (same tray and numbers as pick_place.xml) -->
+    <numeric name="tray_success" data="0.05 0.06"/>
     <!-- success: target_object above this z and within radius of site ee -->
     <numeric name="drawer_success" data="0.10 0.10"/>
   </custom>
@@ -172,20 +179,20 @@
          target_object, obstruction, distractor_0, distractor_1 (pos xyz + quat wxyz each) -->
     <key name="neutral"
          qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0 0
-               0.33 0.205 0.0275 1 0 0 0   0.10 -0.30 0.05 1 0 0 0
+               0.33 0.205 0.0275 1 0 0 0   0.35 -0.161 0.05 1 0 0 0
                0.35 -0.05 0.02 1 0 0 0     0.35 -0.10 0.015 1 0 0 0"
          ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
     <!-- training condition: bottom drawer fully open, target in it at (0.33, 0.105) -->
     <key name="open_drawer"
          qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0.10 0
-               0.33 0.105 0.0275 1 0 0 0   0.10 -0.30 0.05 1 0 0 0
+               0.33 0.105 0.0275 1 0 0 0   0.35 -0.161 0.05 1 0 0 0
                0.35 -0.05 0.02 1 0 0 0     0.35 -0.10 0.015 1 0 0 0"
          ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
     <!-- "neutral" above is the closed-drawer condition -->
     <!-- blocked 1: top drawer open, its floor over the bottom drawer's handle -->
     <key name="blocked_top"
          qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0 0.10
-               0.33 0.205 0.0275 1 0 0 0   0.10 -0.30 0.05 1 0 0 0
+               0.33 0.205 0.0275 1 0 0 0   0.35 -0.161 0.05 1 0 0 0
                0.35 -0.05 0.02 1 0 0 0     0.35 -0.10 0.015 1 0 0 0"
          ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
     <!-- blocked 2: bottle in front of the closed bottom drawer's handle (obstruction_blocking) -->

@@ -1,11 +1,16 @@
 //! cog: a reproduction of COG (Singh et al., CoRL 2020), offline reinforcement learning that
 //! connects new skills to past experience, on a simulated WidowX 250 in MuJoCo 2.2.
 //!
-//! Layers, bottom up: [`mujoco`] (the FFI layer, the only `unsafe`), [`device`] (where tensors
-//! live), [`learn`] (CQL, SAC and BC in tch), [`bench`] (the measured figures the README quotes).
+//! Layers, bottom up: [`mujoco`] (the FFI layer, the only `unsafe`), [`env`] (robot, tasks and the
+//! environment loop), [`scripted`] (the data-collecting policies), [`data`] (datasets and their
+//! collection), [`rollout`] (episodes as image sequences), [`device`] (where tensors live),
+//! [`learn`] (CQL, SAC and BC in tch), [`bench`] (the measured figures the README quotes).
 
 pub mod bench;
+pub mod data;
 pub mod device;
-pub mod learn;
 pub mod env;
+pub mod learn;
 pub mod mujoco;
+pub mod rollout;
+pub mod scripted;

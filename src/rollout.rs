@@ -15,6 +15,11 @@ use std::path::{Path, PathBuf};
 pub trait Actor {
     fn reset(&mut self, env: &Environment, rng: &mut ChaCha8Rng) -> Result<()>;
     fn act(&mut self, env: &Environment, obs: &Observation, rng: &mut ChaCha8Rng) -> Result<Action>;
+    /// For scripted policies: whether the episode reached the policy's own goal (its skill),
+    /// which for prior-data skills is not the task's success.
+    fn own_goal(&self, _env: &Environment) -> Option<bool> {
+        None
+    }
 }
 
 /// A scripted policy as an actor.
@@ -27,6 +32,9 @@ impl Actor for Scripted {
     }
     fn act(&mut self, env: &Environment, _: &Observation, rng: &mut ChaCha8Rng) -> Result<Action> {
         Ok(self.0.act(env, rng))
+    }
+    fn own_goal(&self, env: &Environment) -> Option<bool> {
+        Some(self.0.succeeded(env))
     }
 }
 
@@ -50,6 +58,8 @@ pub struct EpisodeSummary {
     pub return_: f32,
     pub success_at_end: bool,
     pub success_ever: bool,
+    /// Scripted policies: whether the policy reached its own goal.
+    pub own_goal: Option<bool>,
 }
 
 /// Runs `opts.episodes` episodes of `actor` from `opts.condition` and writes them under `out`.
@@ -61,9 +71,10 @@ pub fn record(env: &mut Environment, actor: &mut dyn Actor, opts: &RolloutOption
         let dir = out.join(format!("episode_{k:03}"));
         summaries.push(record_episode(env, actor, opts, seed, &dir)?);
     }
-    let mut csv = String::from("episode,condition,seed,steps,return,success_at_end,success_ever\n");
+    let mut csv = String::from("episode,condition,seed,steps,return,success_at_end,success_ever,policy_goal_reached\n");
     for (k, s) in summaries.iter().enumerate() {
-        writeln!(csv, "{k},{},{},{},{},{},{}", opts.condition, s.seed, s.steps, s.return_, s.success_at_end as u8, s.success_ever as u8)?;
+        let goal = s.own_goal.map(|g| (g as u8).to_string()).unwrap_or_default();
+        writeln!(csv, "{k},{},{},{},{},{},{},{goal}", opts.condition, s.seed, s.steps, s.return_, s.success_at_end as u8, s.success_ever as u8)?;
     }
     write_atomic(&out.join("episodes.csv"), csv.as_bytes())?;
     Ok(summaries)
@@ -110,7 +121,8 @@ fn record_episode(env: &mut Environment, actor: &mut dyn Actor, opts: &RolloutOp
     write_atomic(&dir.join("steps.csv"), csv.as_bytes())?;
     contact_sheet(&views, 128, 10)?.save(dir.join("contact_sheet.png"))?;
     write_gif(&views, &dir.join("episode.gif"))?;
-    Ok(EpisodeSummary { dir: dir.to_path_buf(), seed, steps: t, return_: ret, success_at_end: last, success_ever: ever })
+    let own_goal = actor.own_goal(env);
+    Ok(EpisodeSummary { dir: dir.to_path_buf(), seed, steps: t, return_: ret, success_at_end: last, success_ever: ever, own_goal })
 }
 
 /// A grid of at most 40 evenly spaced frames (first and last included), `tile` pixels each.

@@ -201,3 +201,61 @@ sys.stdout.write(o[d["next_obs_index"][30]].tobytes().hex())
     let hex: String = img.iter().map(|b| format!("{b:02x}")).collect();
     assert_eq!(String::from_utf8_lossy(&out.stdout), hex, "numpy sees the same image bytes");
 }
+
+#[test]
+fn the_default_drawer_prior_never_touches_the_object_in_the_drawer() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("prior.npz");
+    let spec = CollectSpec {
+        task: TaskKind::Drawer,
+        kind: DataKind::Prior,
+        obs: ObsMode::State,
+        transitions: 30 * 80,
+        seed: 2,
+        policies: cog::data::collect::default_policies(TaskKind::Drawer, DataKind::Prior),
+        episode_len: 80,
+        workers: 2,
+    };
+    let r = collect(&spec, &path, false).unwrap();
+    assert_eq!(r.episodes, 30);
+    let d = Dataset::open(&path).unwrap();
+    let touched = d.event("target_touched").unwrap();
+    assert!((0..d.len()).all(|i| d.event_value(i, touched) == 0.0), "a prior policy touched the target");
+    assert!(d.rewards.iter().all(|&r| r == 0.0));
+    let opened = d.event("bottom_drawer_opened").unwrap();
+    assert!((0..d.len()).any(|i| d.event_value(i, opened) == 1.0), "some prior episodes open the drawer");
+    assert!(r.policies.iter().filter(|p| p.episodes > 0).count() >= 5, "the mixture is used");
+}
+
+#[test]
+fn rollouts_write_frames_a_contact_sheet_a_gif_and_a_csv() {
+    use cog::rollout::{record, RolloutOptions, Scripted};
+    let dir = tempfile::tempdir().unwrap();
+    let mut env = cog::env::Environment::new(TaskKind::PickPlace, ObsMode::State).unwrap();
+    env.set_episode_len(12);
+    let mut actor = Scripted(cog::scripted::make("place").unwrap());
+    let opts = RolloutOptions { condition: "object_in_gripper".into(), episodes: 2, seed: 4, view_size: 96, frames: true };
+    let eps = record(&mut env, &mut actor, &opts, dir.path()).unwrap();
+    assert_eq!(eps.len(), 2);
+    for (k, e) in eps.iter().enumerate() {
+        let ep = dir.path().join(format!("episode_{k:03}"));
+        assert_eq!(e.steps, 12);
+        assert!(e.own_goal.is_some());
+        for t in [0, 12] {
+            let a = image::open(ep.join(format!("agent/{t:04}.png"))).unwrap();
+            assert_eq!((a.width(), a.height()), (48, 48));
+            let v = image::open(ep.join(format!("view/{t:04}.png"))).unwrap();
+            assert_eq!((v.width(), v.height()), (96, 96));
+        }
+        assert!(!ep.join("agent/0013.png").exists());
+        let sheet = image::open(ep.join("contact_sheet.png")).unwrap();
+        assert!(sheet.width() > 128 * 5, "a grid of frames");
+        let gif = std::fs::read(ep.join("episode.gif")).unwrap();
+        assert_eq!(&gif[..6], b"GIF89a");
+        let csv = std::fs::read_to_string(ep.join("steps.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 13, "header + one row per step");
+        assert!(csv.lines().next().unwrap().starts_with("t,reward,success,object_grasped"));
+    }
+    let summary = std::fs::read_to_string(dir.path().join("episodes.csv")).unwrap();
+    assert_eq!(summary.lines().count(), 3);
+}

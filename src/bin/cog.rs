@@ -237,7 +237,12 @@ fn rollout(task: TaskKind, condition: &str, policy: &str, episodes: usize, seed:
     let opts = RolloutOptions { condition: condition.to_string(), episodes, seed, view_size: size, frames };
     let eps = cog::rollout::record(&mut env, actor.as_mut(), &opts, out)?;
     let ok = eps.iter().filter(|e| e.success_at_end).count();
-    println!("wrote {} episodes under {} (success at the end: {ok}/{})", eps.len(), out.display(), eps.len());
+    print!("wrote {} episodes under {} (task success at the end: {ok}/{}", eps.len(), out.display(), eps.len());
+    let goals: Vec<bool> = eps.iter().filter_map(|e| e.own_goal).collect();
+    if !goals.is_empty() {
+        print!("; the scripted policy reached its own goal in {}/{}", goals.iter().filter(|&&g| g).count(), goals.len());
+    }
+    println!(")");
     Ok(())
 }
 

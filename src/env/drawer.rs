@@ -35,7 +35,9 @@ pub struct Drawer {
     open_distance: f64,
     target_offset: [f64; 3],
     blocking: [f64; 3],
-    parked: [f64; 3],
+    /// xy box where the bottle stands when it does not block (and where `move_obstruction` puts it).
+    parked_low: [f64; 2],
+    parked_high: [f64; 2],
     distractor_low: [f64; 2],
     distractor_high: [f64; 2],
     distractor_z: [f64; 2],
@@ -80,7 +82,8 @@ impl Drawer {
             open_distance,
             target_offset: triple(m.numeric("target_object_in_drawer")?, "target_object_in_drawer", src)?,
             blocking,
-            parked: triple(m.numeric("obstruction_parked")?, "obstruction_parked", src)?,
+            parked_low: pair(m.numeric("obstruction_parked_low")?, "obstruction_parked_low", src)?,
+            parked_high: pair(m.numeric("obstruction_parked_high")?, "obstruction_parked_high", src)?,
             distractor_low: pair(m.numeric("distractor_region_low")?, "distractor_region_low", src)?,
             distractor_high: pair(m.numeric("distractor_region_high")?, "distractor_region_high", src)?,
             distractor_z: pair(m.numeric("distractor_half_height")?, "distractor_half_height", src)?,
@@ -134,7 +137,11 @@ impl Task for Drawer {
             let dx = rng.gen_range(-OBSTRUCTION_JITTER..=OBSTRUCTION_JITTER);
             [self.blocking[0] + dx, self.blocking[1], self.blocking[2]]
         } else {
-            self.parked
+            // Parked somewhere reachable off the drawer's path: the same box the scripted
+            // `move_obstruction` sets it down in, so the prior data's end states overlap these starts.
+            let x = rng.gen_range(self.parked_low[0]..=self.parked_high[0]);
+            let y = rng.gen_range(self.parked_low[1]..=self.parked_high[1]);
+            [x, y, self.blocking[2]]
         };
         sim.set_free_body("obstruction_free", bottle, yaw_quat(0.0))?;
         // The two distractors in the two halves of their box, so they never overlap.

@@ -1,0 +1,165 @@
+//! Drawer scene: drawer opening/closing (Algorithm 3), the obstruction, the distractors, the
+//! unhelpful behaviour (prior data, never touching the target object), and `take_target` (the
+//! task data).
+
+use super::motion::{self, gauss, mv, put_down, uniform, vertical, Goal, Grip, Point};
+use super::pick_place::{randomised_grasp, tray_drop};
+use super::{body, numeric, site, Check};
+use crate::env::Environment;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::FRAC_PI_2;
+
+const NEUTRAL_STEPS: usize = 1000;
+/// Steps of "neutral" between two skills of one plan.
+const BETWEEN_STEPS: usize = 8;
+/// Fingers' opening axis along x (yaw +90°): the closed fingers lie along the bar handle.
+const ALONG_X: f64 = FRAC_PI_2;
+/// Safe travel height above the scene (ee z).
+const TRAVEL_Z: f64 = 0.12;
+
+/// Hook the bottom drawer's bar handle with closed fingers lined up along it and move the hook
+/// by `dy` (−: pull open, +: push closed): above the hook point, down into the gap, pull/push,
+/// back up. Randomised: position along the bar ±2 cm, hook depth 3–4 cm, the reach threshold,
+/// the travel (so some pulls stop short), and the speed.
+fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, pull: bool) -> Vec<Goal> {
+    let hook = site(env, "bottom_handle_hook");
+    let jx = uniform(rng, -0.02, 0.02);
+    let depth = uniform(rng, 0.03, 0.04);
+    let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
+    let travel = if pull { -gauss(rng, 0.115, 0.01, 0.09, 0.14) } else { gauss(rng, 0.115, 0.01, 0.09, 0.14) };
+    let speed = uniform(rng, 0.5, 0.8);
+    vec![
+        mv(Point::Site { site: hook, offset: [jx, 0.0, 0.0], z: Some(TRAVEL_Z) }, ALONG_X, Grip::Close, 0.02, 16),
+        Goal::Move { to: Point::Site { site: hook, offset: [jx, 0.0, 0.0], z: Some(depth) }, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 10, speed: 0.7 },
+        Goal::Move { to: Point::Anchor { offset: [0.0, travel, 0.0], z: None }, yaw: ALONG_X, grip: Grip::Close, within: 0.01, limit: 14, speed },
+        // Straight up out of the gap (moving in y now would drag the drawer back).
+        mv(vertical(TRAVEL_Z), ALONG_X, Grip::Close, 0.02, 8),
+    ]
+}
+
+/// Push the open top drawer closed with closed fingers, 3 cm in front of its front face.
+fn push_top_closed(env: &Environment, rng: &mut ChaCha8Rng) -> Vec<Goal> {
+    let push = site(env, "top_drawer_push");
+    let jx = uniform(rng, -0.03, 0.03);
+    let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
+    let travel = gauss(rng, 0.125, 0.01, 0.10, 0.15);
+    let speed = uniform(rng, 0.5, 0.8);
+    let front = Point::Site { site: push, offset: [jx, -0.03, 0.0], z: None };
+    let above = Point::Site { site: push, offset: [jx, -0.03, 0.04], z: None };
+    vec![
+        mv(above, ALONG_X, Grip::Close, 0.02, 16),
+        Goal::Move { to: front, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 8, speed: 0.7 },
+        Goal::Move { to: Point::Anchor { offset: [0.0, travel, 0.0], z: None }, yaw: ALONG_X, grip: Grip::Close, within: 0.01, limit: 14, speed },
+        mv(Point::Anchor { offset: [0.0, -0.04, 0.03], z: None }, ALONG_X, Grip::Close, 0.02, 6),
+    ]
+}
+
+fn finish(mut goals: Vec<Goal>, grip: Grip) -> Vec<Goal> {
+    goals.push(Goal::Neutral { grip, steps: NEUTRAL_STEPS });
+    goals
+}
+
+/// Algorithm 3, opening: from the closed drawer, hook, pull along −y, release, neutral.
+pub fn drawer_open(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    (finish(hook_and_move(env, rng, true), Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
+}
+
+/// Algorithm 3, closing: from the open drawer, hook, push along +y, release, neutral.
+pub fn drawer_close(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    (finish(hook_and_move(env, rng, false), Grip::Open), Check::EventBelow("bottom_drawer_open_fraction", 0.05))
+}
+
+/// From blocked 1: push the top drawer closed, neutral.
+pub fn top_drawer_close(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    (finish(push_top_closed(env, rng), Grip::Open), Check::Event("top_drawer_closed"))
+}
+
+/// From blocked 1: close the top drawer, neutral (= the closed-drawer start), open the bottom one.
+pub fn close_top_open_bottom(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    let mut goals = push_top_closed(env, rng);
+    goals.push(Goal::Neutral { grip: Grip::Open, steps: BETWEEN_STEPS });
+    goals.extend(hook_and_move(env, rng, true));
+    (finish(goals, Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
+}
+
+/// From blocked 2: grasp the bottle (fingers along x, clear of the handle), lift it over the
+/// distractors, set it down in the parked box (where it stands in the other conditions), neutral.
+pub fn move_obstruction(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    let bottle = body(env, "obstruction");
+    let lo: [f64; 2] = numeric(env, "obstruction_parked_low");
+    let hi: [f64; 2] = numeric(env, "obstruction_parked_high");
+    let mut g = randomised_grasp(rng, bottle, ALONG_X, 0.06, 0.16);
+    // The bottle is 10 cm tall: grasp its upper half, 6–8.5 cm up (ee), approach from higher.
+    g.grasp_z = gauss(rng, 0.07, 0.008, 0.055, 0.085);
+    g.above_z = uniform(rng, 0.14, 0.16);
+    let mut goals = motion::grasp(&g);
+    let xy = [uniform(rng, lo[0], hi[0]), uniform(rng, lo[1], hi[1])];
+    goals.extend(put_down(xy, g.yaw, 0.16, g.grasp_z + 0.008, gauss(rng, 0.012, 0.004, 0.004, 0.02), 4));
+    (finish(goals, Grip::Open), Check::Event("obstruction_cleared"))
+}
+
+/// Which distractor, its grasp (cube: turn to its faces; cylinder: fingers along x, away from
+/// the parked bottle), and its resting height.
+fn distractor_grasp(env: &Environment, rng: &mut ChaCha8Rng) -> (usize, motion::GraspParams, f64) {
+    let i = rng.gen_range(0..2usize);
+    let b = body(env, if i == 0 { "distractor_0" } else { "distractor_1" });
+    let half: [f64; 2] = numeric(env, "distractor_half_height");
+    let yaw = if i == 0 { ALONG_X } else { motion::body_yaw(env, b, FRAC_PI_2) };
+    let low_z = (half[i] + 0.0025).max(env.sim.robot.workspace_low[2]);
+    (b, randomised_grasp(rng, b, yaw, low_z, 0.14), half[i])
+}
+
+/// Grasp one of the distractors, lift it, return to neutral holding it.
+pub fn grasp_distractor(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    let (b, g, half) = distractor_grasp(env, rng);
+    (finish(motion::grasp(&g), Grip::Close), Check::Held { body: b, z: half + 0.05 })
+}
+
+/// Grasp a distractor and put it in the tray (half the time) or elsewhere on the table off the
+/// bottom drawer's path and clear of the bottle and the tray; neutral.
+pub fn pick_place_distractor(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    let (b, g, half) = distractor_grasp(env, rng);
+    let mut goals = motion::grasp(&g);
+    let check = if rng.gen_bool(0.5) {
+        let (_, drop) = tray_drop(env, rng, g.yaw);
+        goals.extend(drop);
+        let t = env.sim.data.site_xpos(site(env, "tray_center"));
+        let [radius, max_z]: [f64; 2] = numeric(env, "tray_success");
+        Check::RestsNear { body: b, xy: [t[0], t[1]], radius, max_z }
+    } else {
+        let bottle = env.sim.data.xpos(body(env, "obstruction"));
+        let mut xy = [0.34, -0.07];
+        for _ in 0..100 {
+            let p = [uniform(rng, 0.30, 0.38), uniform(rng, -0.14, -0.03)];
+            if motion::dist_xy([p[0], p[1], 0.0], bottle) > 0.075 {
+                xy = p;
+                break;
+            }
+        }
+        goals.extend(put_down(xy, g.yaw, 0.14, g.grasp_z + uniform(rng, 0.005, 0.04), gauss(rng, 0.015, 0.005, 0.005, 0.03), 3));
+        Check::RestsNear { body: b, xy, radius: 0.05, max_z: half + 0.01 }
+    };
+    (finish(goals, Grip::Open), check)
+}
+
+/// Unhelpful behaviour: put a distractor down in front of the closed bottom drawer (in its
+/// path, blocking it); neutral. Success: the distractor rests in the drawer's path.
+pub fn unhelpful(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    let (b, g, half) = distractor_grasp(env, rng);
+    let mut goals = motion::grasp(&g);
+    // In front of the handle (y 0.105) and clear of an open top drawer's floor (y > 0.05).
+    let xy = [uniform(rng, 0.29, 0.37), uniform(rng, 0.015, 0.04)];
+    goals.extend(put_down(xy, g.yaw, 0.14, g.grasp_z + uniform(rng, 0.005, 0.02), gauss(rng, 0.015, 0.005, 0.005, 0.03), 3));
+    let path = Check::RestsIn { body: b, low: [0.24, -0.025], high: [0.42, 0.145], max_z: half + 0.01 };
+    (finish(goals, Grip::Open), path)
+}
+
+/// The task data: from the open drawer, grasp the target (fingers along x, between the drawer's
+/// side walls), lift it out, return to neutral holding it. Success: the task's `target_taken`.
+pub fn take_target(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    let target = body(env, "target_object");
+    let yaw = ALONG_X + motion::body_yaw(env, target, FRAC_PI_2);
+    let g = randomised_grasp(rng, target, yaw, 0.03, 0.16);
+    (finish(motion::grasp(&g), Grip::Close), Check::Event("target_taken"))
+}

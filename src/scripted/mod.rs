@@ -1,0 +1,210 @@
+//! Scripted policies: the experts and not-so-experts that collect the prior and task data
+//! (Appendix A.1 of the paper). They read the true simulator state (privileged information) and
+//! act through the same 8-number action interface as the learned policies.
+//!
+//! Every policy is a short plan of goals ([`motion`]) drawn afresh in `reset` (randomised grasp
+//! heights, aim errors, thresholds, drop points), run with proportional control and N(0, 0.1)
+//! action noise, and every plan ends with the neutral action, holding what it grasped where that
+//! makes sense: the end states of one skill are the start states of the next (and of the task
+//! data), which is what lets Q-learning stitch them.
+//!
+//! Use: `let s = spec(name)?; env.set_episode_len(s.episode_len); env.reset(condition, seed)`,
+//! then `policy.reset(&env, rng)` and `policy.act` → `env.step` until truncated, then
+//! `policy.succeeded(&env)`.
+
+pub mod drawer;
+pub mod motion;
+pub mod pick_place;
+
+use crate::env::{Action, Environment, TaskKind};
+use anyhow::Result;
+use motion::{Goal, Plan};
+use rand_chacha::ChaCha8Rng;
+
+/// A scripted behaviour for one episode at a time.
+pub trait Policy: Send {
+    /// The policy's name, as `make` takes it.
+    fn name(&self) -> &'static str;
+    /// Starts an episode; `env` has just been reset. Draw the episode's random thresholds here.
+    fn reset(&mut self, env: &Environment, rng: &mut ChaCha8Rng);
+    /// The next action (noise included, already clipped to [-1, 1]).
+    fn act(&mut self, env: &Environment, rng: &mut ChaCha8Rng) -> Action;
+    /// Whether the attempt achieved the policy's own goal, judged from the environment's events
+    /// at the end of the episode (for success-rate reports and the tests' bands).
+    fn succeeded(&self, env: &Environment) -> bool;
+}
+
+/// Every policy `make` knows, pick-place first.
+pub const NAMES: &[&str] = &[
+    "grasp",
+    "pick_place",
+    "place",
+    "drawer_open",
+    "drawer_close",
+    "top_drawer_close",
+    "close_top_open_bottom",
+    "move_obstruction",
+    "grasp_distractor",
+    "pick_place_distractor",
+    "unhelpful",
+    "take_target",
+];
+
+/// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
+/// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data
+/// is task data (labelled with the task's reward) or reward-free prior data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PolicySpec {
+    pub task: TaskKind,
+    pub conditions: &'static [&'static str],
+    pub episode_len: usize,
+    /// true: the task data (pick-place `place`, drawer `take_target`); false: prior data.
+    pub task_data: bool,
+}
+
+const ALL_DRAWER: &[&str] = &["open_drawer", "closed_drawer", "blocked_top_open", "blocked_obstacle"];
+
+/// The spec of policy `name`, or an error listing the valid names.
+pub fn spec(name: &str) -> Result<PolicySpec> {
+    use TaskKind::{Drawer, PickPlace};
+    let s = |task: TaskKind, conditions: &'static [&'static str], task_data: bool| PolicySpec {
+        task,
+        conditions,
+        episode_len: task.episode_len(),
+        task_data,
+    };
+    Ok(match name {
+        "grasp" => s(PickPlace, &["object_on_table"], false),
+        "pick_place" => s(PickPlace, &["object_on_table"], false),
+        "place" => s(PickPlace, &["object_in_gripper"], true),
+        "drawer_open" => s(Drawer, &["closed_drawer"], false),
+        "drawer_close" => s(Drawer, &["open_drawer"], false),
+        "top_drawer_close" => s(Drawer, &["blocked_top_open"], false),
+        "close_top_open_bottom" => s(Drawer, &["blocked_top_open"], false),
+        "move_obstruction" => s(Drawer, &["blocked_obstacle"], false),
+        "grasp_distractor" => s(Drawer, ALL_DRAWER, false),
+        "pick_place_distractor" => s(Drawer, ALL_DRAWER, false),
+        "unhelpful" => s(Drawer, &["closed_drawer", "blocked_top_open"], false),
+        "take_target" => s(Drawer, &["open_drawer"], true),
+        _ => anyhow::bail!("unknown scripted policy '{name}' (valid: {})", NAMES.join(", ")),
+    })
+}
+
+/// Builds a policy by name; an unknown name is an error listing the valid ones.
+pub fn make(name: &str) -> Result<Box<dyn Policy>> {
+    spec(name)?;
+    let (name, build): (&'static str, Build) = match name {
+        "grasp" => ("grasp", pick_place::grasp),
+        "pick_place" => ("pick_place", pick_place::pick_place),
+        "place" => ("place", pick_place::place),
+        "drawer_open" => ("drawer_open", drawer::drawer_open),
+        "drawer_close" => ("drawer_close", drawer::drawer_close),
+        "top_drawer_close" => ("top_drawer_close", drawer::top_drawer_close),
+        "close_top_open_bottom" => ("close_top_open_bottom", drawer::close_top_open_bottom),
+        "move_obstruction" => ("move_obstruction", drawer::move_obstruction),
+        "grasp_distractor" => ("grasp_distractor", drawer::grasp_distractor),
+        "pick_place_distractor" => ("pick_place_distractor", drawer::pick_place_distractor),
+        "unhelpful" => ("unhelpful", drawer::unhelpful),
+        "take_target" => ("take_target", drawer::take_target),
+        _ => unreachable!("spec() accepted '{name}' but make() does not build it"),
+    };
+    Ok(Box::new(Scripted { name, build, plan: None, check: Check::Never }))
+}
+
+/// How a policy judges its own success at the end of the episode.
+#[derive(Debug, Clone, Copy)]
+pub enum Check {
+    /// An event of the task is 1.
+    Event(&'static str),
+    /// An event is above / below a value.
+    EventAbove(&'static str, f32),
+    EventBelow(&'static str, f32),
+    /// Both finger pads touch `body` and it is higher than `z`.
+    Held { body: usize, z: f64 },
+    /// `body` rests within `radius` (xy) of `xy`, below height `max_z`, and is not held.
+    RestsNear { body: usize, xy: [f64; 2], radius: f64, max_z: f64 },
+    /// `body` rests (below `max_z`, not held) inside the xy box.
+    RestsIn { body: usize, low: [f64; 2], high: [f64; 2], max_z: f64 },
+    Never,
+}
+
+impl Check {
+    pub fn holds(&self, env: &Environment) -> bool {
+        let held = |body: usize| {
+            let m = &env.sim.model;
+            let pads = [m.geom("left_pad").expect("left_pad"), m.geom("right_pad").expect("right_pad")];
+            let geoms = env.sim.body_geoms(body);
+            pads.iter().all(|&p| env.sim.touching(&[p], &geoms))
+        };
+        match *self {
+            Check::Event(e) => motion::event(env, e) > 0.5,
+            Check::EventAbove(e, v) => motion::event(env, e) > v,
+            Check::EventBelow(e, v) => motion::event(env, e) < v,
+            Check::Held { body, z } => held(body) && env.sim.data.xpos(body)[2] > z,
+            Check::RestsNear { body, xy, radius, max_z } => {
+                let p = env.sim.data.xpos(body);
+                motion::dist_xy(p, [xy[0], xy[1], 0.0]) < radius && p[2] < max_z && !held(body)
+            }
+            Check::RestsIn { body, low, high, max_z } => {
+                let p = env.sim.data.xpos(body);
+                (0..2).all(|i| p[i] > low[i] && p[i] < high[i]) && p[2] < max_z && !held(body)
+            }
+            Check::Never => false,
+        }
+    }
+}
+
+/// Draws one episode's plan and success check from the freshly reset environment.
+pub type Build = fn(&Environment, &mut ChaCha8Rng) -> (Vec<Goal>, Check);
+
+/// A policy made of a plan builder: all scripted policies are one of these.
+pub struct Scripted {
+    name: &'static str,
+    build: Build,
+    plan: Option<Plan>,
+    check: Check,
+}
+
+impl Scripted {
+    /// The goal being run (for tests and debugging).
+    pub fn stage(&self) -> Option<usize> {
+        self.plan.as_ref().map(|p| p.stage())
+    }
+}
+
+impl Policy for Scripted {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+
+    fn reset(&mut self, env: &Environment, rng: &mut ChaCha8Rng) {
+        let (goals, check) = (self.build)(env, rng);
+        self.plan = Some(Plan::new(env, goals));
+        self.check = check;
+    }
+
+    fn act(&mut self, env: &Environment, rng: &mut ChaCha8Rng) -> Action {
+        if self.plan.is_none() {
+            self.reset(env, rng);
+        }
+        self.plan.as_mut().unwrap().act(env, rng)
+    }
+
+    fn succeeded(&self, env: &Environment) -> bool {
+        self.check.holds(env)
+    }
+}
+
+/// Looks up a name in the scene; the scenes are fixed, so a miss is a programming error.
+pub(crate) fn body(env: &Environment, name: &str) -> usize {
+    env.sim.model.body(name).unwrap_or_else(|e| panic!("scripted policy: {e}"))
+}
+
+pub(crate) fn site(env: &Environment, name: &str) -> usize {
+    env.sim.model.site(name).unwrap_or_else(|e| panic!("scripted policy: {e}"))
+}
+
+pub(crate) fn numeric<const N: usize>(env: &Environment, name: &str) -> [f64; N] {
+    let v = env.sim.model.numeric(name).unwrap_or_else(|e| panic!("scripted policy: {e}"));
+    v.try_into().unwrap_or_else(|_| panic!("scripted policy: numeric {name} must have {N} numbers"))
+}

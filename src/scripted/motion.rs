@@ -1,0 +1,294 @@
+//! Motion primitives shared by the scripted policies: a plan is a list of goals (move towards a
+//! point, wait with a gripper command, return to neutral), run one control step at a time with
+//! proportional control on the end-effector position and yaw, plus the policies' action noise.
+//!
+//! Points are re-read from the simulator every step (a grasp follows the object it aims at), and
+//! each move ends when the end-effector is within its (randomised) threshold of the point, or after
+//! its step limit; the plan then goes on with the next goal whatever happened (like the paper's
+//! scripts, which do not check that a grasp held).
+
+use crate::env::robot::{down_relative_rpy, ROTATION_SCALE, TRANSLATION_SCALE};
+use crate::env::{Action, Environment, ACTION_DIM};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+/// Standard deviation of the Gaussian action noise on the six motion dims (N(0, 0.1)).
+pub const NOISE_STD: f64 = 0.1;
+/// Proportional gain: action = GAIN · error / TRANSLATION_SCALE (then clipped).
+pub const GAIN: f64 = 0.8;
+/// Gain on the orientation error (roll, pitch towards 0, yaw towards the goal's yaw).
+pub const ROT_GAIN: f64 = 0.7;
+/// A move also waits for the yaw to be within this of its goal (rad).
+const YAW_TOLERANCE: f64 = 0.15;
+
+/// The gripper command of a goal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Grip {
+    Open,
+    Close,
+    /// Neither: the gripper keeps its latched state.
+    Keep,
+}
+
+impl Grip {
+    fn value(self) -> f64 {
+        match self {
+            Grip::Open => 1.0,
+            Grip::Close => -1.0,
+            Grip::Keep => 0.0,
+        }
+    }
+}
+
+/// Where a move goes. `z: Some(h)` replaces the point's height by `h` (absolute, m).
+#[derive(Debug, Clone, Copy)]
+pub enum Point {
+    Fixed([f64; 3]),
+    /// A body's position (xpos) plus an offset.
+    Body { body: usize, offset: [f64; 3], z: Option<f64> },
+    /// A site's position plus an offset.
+    Site { site: usize, offset: [f64; 3], z: Option<f64> },
+    /// Where the end-effector was when this goal began, plus an offset.
+    Anchor { offset: [f64; 3], z: Option<f64> },
+}
+
+#[derive(Debug, Clone, Copy)]
+pub enum Goal {
+    /// Proportional moves towards `to` with the fingers' opening axis at `yaw` (rad from +y);
+    /// done when within `within` m (and the yaw within tolerance) or after `limit` steps.
+    /// `speed` caps each translation action's magnitude (1 = 3 cm per step).
+    Move { to: Point, yaw: f64, grip: Grip, within: f64, limit: usize, speed: f64 },
+    /// Holds the end-effector where it was when the goal began, for `steps` steps.
+    Wait { grip: Grip, steps: usize },
+    /// The neutral action for `steps` steps (the arm servos to its neutral joint pose).
+    Neutral { grip: Grip, steps: usize },
+}
+
+/// A move at full speed.
+pub fn mv(to: Point, yaw: f64, grip: Grip, within: f64, limit: usize) -> Goal {
+    Goal::Move { to, yaw, grip, within, limit, speed: 1.0 }
+}
+
+/// A body's xy at an absolute height.
+pub fn above_body(body: usize, offset: [f64; 2], z: f64) -> Point {
+    Point::Body { body, offset: [offset[0], offset[1], 0.0], z: Some(z) }
+}
+
+/// The point `dz`/absolute `z` straight above (or below) where the goal began.
+pub fn vertical(z: f64) -> Point {
+    Point::Anchor { offset: [0.0; 3], z: Some(z) }
+}
+
+pub fn resolve(env: &Environment, p: &Point, anchor: [f64; 3]) -> [f64; 3] {
+    let (base, offset, z) = match *p {
+        Point::Fixed(x) => return x,
+        Point::Body { body, offset, z } => (env.sim.data.xpos(body), offset, z),
+        Point::Site { site, offset, z } => (env.sim.data.site_xpos(site), offset, z),
+        Point::Anchor { offset, z } => (anchor, offset, z),
+    };
+    let mut out = [base[0] + offset[0], base[1] + offset[1], base[2] + offset[2]];
+    if let Some(z) = z {
+        out[2] = z;
+    }
+    out
+}
+
+/// A list of goals run in order; after the last one the arm stays at neutral.
+pub struct Plan {
+    goals: Vec<Goal>,
+    i: usize,
+    t: usize,
+    anchor: [f64; 3],
+    yaw: f64,
+}
+
+impl Plan {
+    pub fn new(env: &Environment, goals: Vec<Goal>) -> Plan {
+        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: 0.0 }
+    }
+
+    /// Index of the goal being run (`goals.len()` once all are done).
+    pub fn stage(&self) -> usize {
+        self.i
+    }
+
+    pub fn finished(&self) -> bool {
+        self.i >= self.goals.len()
+    }
+
+    fn advance(&mut self, env: &Environment) {
+        self.i += 1;
+        self.t = 0;
+        self.anchor = ee(env);
+    }
+
+    /// The next action, noise included.
+    pub fn act(&mut self, env: &Environment, rng: &mut ChaCha8Rng) -> Action {
+        let p = ee(env);
+        let rpy = down_relative_rpy(&env.sim.data.site_xmat(env.sim.robot.ee_site()));
+        let mut cmd = [0.0f64; ACTION_DIM];
+        loop {
+            let Some(goal) = self.goals.get(self.i).copied() else {
+                cmd[7] = 1.0;
+                break;
+            };
+            match goal {
+                Goal::Move { to, yaw, grip, within, limit, speed } => {
+                    let target = resolve(env, &to, self.anchor);
+                    let reached = dist3(p, target) < within && wrap(yaw - rpy[2]).abs() < YAW_TOLERANCE;
+                    if reached || self.t >= limit {
+                        self.advance(env);
+                        continue;
+                    }
+                    self.yaw = yaw;
+                    for k in 0..3 {
+                        cmd[k] = (GAIN * (target[k] - p[k]) / TRANSLATION_SCALE).clamp(-speed, speed);
+                    }
+                    cmd[6] = grip.value();
+                }
+                Goal::Wait { grip, steps } => {
+                    if self.t >= steps {
+                        self.advance(env);
+                        continue;
+                    }
+                    for k in 0..3 {
+                        cmd[k] = (GAIN * (self.anchor[k] - p[k]) / TRANSLATION_SCALE).clamp(-1.0, 1.0);
+                    }
+                    cmd[6] = grip.value();
+                }
+                Goal::Neutral { grip, steps } => {
+                    if self.t >= steps {
+                        self.advance(env);
+                        continue;
+                    }
+                    self.yaw = 0.0;
+                    cmd[6] = grip.value();
+                    cmd[7] = 1.0;
+                }
+            }
+            break;
+        }
+        if cmd[7] < 0.5 {
+            // Keep the gripper pointing down, turned to the goal's yaw.
+            cmd[3] = (ROT_GAIN * (0.0 - rpy[0]) / ROTATION_SCALE).clamp(-1.0, 1.0);
+            cmd[4] = (ROT_GAIN * (0.0 - rpy[1]) / ROTATION_SCALE).clamp(-1.0, 1.0);
+            cmd[5] = (ROT_GAIN * wrap(self.yaw - rpy[2]) / ROTATION_SCALE).clamp(-1.0, 1.0);
+        }
+        self.t += 1;
+        noisy(&cmd, rng)
+    }
+}
+
+/// Adds N(0, NOISE_STD) to every dim and clips to [-1, 1]; the gripper and neutral dims are
+/// noisy too but kept inside the band of their command (open > 0.5, close < -0.5, neither in
+/// between), so noise never flips the gripper or triggers a neutral move.
+pub fn noisy(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng) -> Action {
+    let n = Normal::new(0.0, NOISE_STD).unwrap();
+    let mut a = [0.0f32; ACTION_DIM];
+    for k in 0..ACTION_DIM {
+        let v = cmd[k] + n.sample(rng);
+        let v = if k < 6 {
+            v.clamp(-1.0, 1.0)
+        } else if cmd[k] > 0.5 {
+            v.clamp(0.6, 1.0)
+        } else if cmd[k] < -0.5 {
+            v.clamp(-1.0, -0.6)
+        } else {
+            v.clamp(-0.4, 0.4)
+        };
+        a[k] = v as f32;
+    }
+    a
+}
+
+pub fn ee(env: &Environment) -> [f64; 3] {
+    env.sim.robot.ee_pos(&env.sim.data)
+}
+
+pub fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+pub fn dist_xy(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// Wraps an angle to (-π, π].
+pub fn wrap(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let mut a = a % tau;
+    if a > std::f64::consts::PI {
+        a -= tau;
+    } else if a <= -std::f64::consts::PI {
+        a += tau;
+    }
+    a
+}
+
+/// A body's yaw about the vertical, reduced modulo `period` into (-period/2, period/2] (a cube
+/// looks the same every π/2: the gripper turns by the least angle that lines up with its faces).
+pub fn body_yaw(env: &Environment, body: usize, period: f64) -> f64 {
+    let [w, x, y, z] = env.sim.data.xquat(body);
+    let yaw = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
+    let mut r = yaw % period;
+    if r > period / 2.0 {
+        r -= period;
+    } else if r <= -period / 2.0 {
+        r += period;
+    }
+    r
+}
+
+/// A value of event `name` now; panics on an unknown name (a programming error).
+pub fn event(env: &Environment, name: &str) -> f32 {
+    let i = env.event_names().iter().position(|n| *n == name).unwrap_or_else(|| panic!("no event {name}"));
+    env.events()[i]
+}
+
+/// N(mean, sd) clipped to [lo, hi].
+pub fn gauss(rng: &mut ChaCha8Rng, mean: f64, sd: f64, lo: f64, hi: f64) -> f64 {
+    (mean + sd * Normal::new(0.0, 1.0).unwrap().sample(rng)).clamp(lo, hi)
+}
+
+pub fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    if hi > lo {
+        rng.gen_range(lo..=hi)
+    } else {
+        lo
+    }
+}
+
+/// Top-down grasp of `body`: above it at `above_z`, descend to `grasp_z` (ee height) aiming at
+/// its centre plus `aim` (xy error), close when within `close_within`, squeeze for `squeeze`
+/// steps, lift to `lift_z`. `yaw` is the fingers' opening axis.
+pub struct GraspParams {
+    pub body: usize,
+    pub yaw: f64,
+    pub aim: [f64; 2],
+    pub above_z: f64,
+    pub grasp_z: f64,
+    pub close_within: f64,
+    pub squeeze: usize,
+    pub lift_z: f64,
+}
+
+pub fn grasp(g: &GraspParams) -> Vec<Goal> {
+    vec![
+        mv(above_body(g.body, g.aim, g.above_z), g.yaw, Grip::Open, 0.02, 14),
+        Goal::Move { to: above_body(g.body, g.aim, g.grasp_z), yaw: g.yaw, grip: Grip::Open, within: g.close_within, limit: 10, speed: 0.6 },
+        Goal::Wait { grip: Grip::Close, steps: g.squeeze },
+        mv(vertical(g.lift_z), g.yaw, Grip::Close, 0.02, 8),
+    ]
+}
+
+/// Carry what is held to above `xy` at `carry_z`, lower to `drop_z`, open when within
+/// `open_within` of that point, wait `settle` steps open, back up a little.
+pub fn put_down(xy: [f64; 2], yaw: f64, carry_z: f64, drop_z: f64, open_within: f64, settle: usize) -> Vec<Goal> {
+    vec![
+        mv(Point::Fixed([xy[0], xy[1], carry_z]), yaw, Grip::Close, 0.025, 14),
+        mv(Point::Fixed([xy[0], xy[1], drop_z]), yaw, Grip::Close, open_within, 8),
+        Goal::Wait { grip: Grip::Open, steps: settle },
+        mv(Point::Anchor { offset: [0.0, 0.0, 0.04], z: None }, yaw, Grip::Open, 0.015, 3),
+    ]
+}

@@ -1,0 +1,101 @@
+//! Pick-place scene: `grasp` (Algorithm 1), `pick_place` (Algorithm 2) and `place` (the task data).
+
+use super::motion::{self, gauss, put_down, uniform, GraspParams, Goal, Grip};
+use super::{body, numeric, site, Check};
+use crate::env::Environment;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// Steps of "neutral" that end every plan (the plan then stays at neutral to the episode's end).
+const NEUTRAL_STEPS: usize = 1000;
+/// Where drop points are drawn above the tray: its centre ± this (m, x and y).
+const TRAY_AIM: f64 = 0.02;
+
+/// The randomised top-down grasp of a small object (Algorithm 1), shared with the drawer scene:
+/// aim error N(0, 6 mm) per axis, yaw error N(0, 0.1 rad), grasp height above `low_z` jittered
+/// by |N(0, 10 mm)|, close when within N(12 mm, 5 mm) of the aim point, squeeze 7–9 steps.
+pub(crate) fn randomised_grasp(rng: &mut ChaCha8Rng, body: usize, yaw: f64, low_z: f64, lift_z: f64) -> GraspParams {
+    GraspParams {
+        body,
+        yaw: yaw + gauss(rng, 0.0, 0.1, -0.3, 0.3),
+        aim: [gauss(rng, 0.0, 0.006, -0.02, 0.02), gauss(rng, 0.0, 0.006, -0.02, 0.02)],
+        above_z: uniform(rng, 0.09, 0.12),
+        grasp_z: low_z + gauss(rng, 0.0, 0.01, -0.03, 0.03).abs(),
+        close_within: gauss(rng, 0.012, 0.005, 0.004, 0.025),
+        squeeze: rng.gen_range(7..=9),
+        lift_z,
+    }
+}
+
+fn object_grasp(env: &Environment, rng: &mut ChaCha8Rng) -> (usize, GraspParams) {
+    let object = body(env, "object");
+    let yaw = motion::body_yaw(env, object, std::f64::consts::FRAC_PI_2);
+    let half: [f64; 1] = numeric(env, "object_half_height");
+    // The end-effector sits 15 mm above the fingertips: ee at the cube's centre + 2.5 mm puts
+    // the pads over most of its height (the workspace floor is 0.02).
+    let low_z = (half[0] + 0.0025).max(env.sim.robot.workspace_low[2]);
+    (object, randomised_grasp(rng, object, yaw, low_z, 0.14))
+}
+
+/// Grasp the object on the table, lift it, and return to neutral holding it (= the
+/// `object_in_gripper` start of the task data). Success: held and lifted at the end.
+pub fn grasp(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    let (object, g) = object_grasp(env, rng);
+    let mut goals = motion::grasp(&g);
+    goals.push(Goal::Neutral { grip: Grip::Close, steps: NEUTRAL_STEPS });
+    let half: [f64; 1] = numeric(env, "object_half_height");
+    (goals, Check::Held { body: object, z: half[0] + 0.05 })
+}
+
+/// A drop above the tray: its centre ± `TRAY_AIM`, ee 8–12 cm high, open within N(2 cm, 1 cm).
+pub(crate) fn tray_drop(env: &Environment, rng: &mut ChaCha8Rng, yaw: f64) -> ([f64; 2], Vec<Goal>) {
+    let t = env.sim.data.site_xpos(site(env, "tray_center"));
+    let xy = [t[0] + uniform(rng, -TRAY_AIM, TRAY_AIM), t[1] + uniform(rng, -TRAY_AIM, TRAY_AIM)];
+    let drop_z = uniform(rng, 0.08, 0.12);
+    let within = gauss(rng, 0.02, 0.01, 0.005, 0.04);
+    (xy, put_down(xy, yaw, 0.14, drop_z, within, 3))
+}
+
+fn tray_check(env: &Environment, object: usize) -> Check {
+    let t = env.sim.data.site_xpos(site(env, "tray_center"));
+    let [radius, max_z]: [f64; 2] = numeric(env, "tray_success");
+    Check::RestsNear { body: object, xy: [t[0], t[1]], radius, max_z }
+}
+
+/// Algorithm 2: grasp (as `grasp`), then carry to a drop point, in the tray half of the time and
+/// elsewhere on the table (outside the tray) otherwise, open, and return to neutral.
+/// Success: the object ends where it was dropped (in the tray, or within 5 cm of the table point).
+pub fn pick_place(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    let (object, g) = object_grasp(env, rng);
+    let mut goals = motion::grasp(&g);
+    let check = if rng.gen_bool(0.5) {
+        let (_, drop) = tray_drop(env, rng, g.yaw);
+        goals.extend(drop);
+        tray_check(env, object)
+    } else {
+        let (lo, hi) = (env.sim.robot.workspace_low, env.sim.robot.workspace_high);
+        let t = env.sim.data.site_xpos(site(env, "tray_center"));
+        let xy = loop {
+            let p = [uniform(rng, lo[0] + 0.02, hi[0] - 0.02), uniform(rng, lo[1] + 0.02, hi[1] - 0.02)];
+            if (p[0] - t[0]).abs() > 0.09 || (p[1] - t[1]).abs() > 0.09 {
+                break p;
+            }
+        };
+        let drop_z = uniform(rng, 0.04, 0.10);
+        let within = gauss(rng, 0.02, 0.01, 0.005, 0.04);
+        goals.extend(put_down(xy, g.yaw, 0.14, drop_z, within, 3));
+        Check::RestsNear { body: object, xy, radius: 0.05, max_z: 0.03 }
+    };
+    goals.push(Goal::Neutral { grip: Grip::Open, steps: NEUTRAL_STEPS });
+    (goals, check)
+}
+
+/// The task data: from `object_in_gripper`, carry to the tray, open, return to neutral.
+/// Success: the object in the tray (the task's reward).
+pub fn place(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    let object = body(env, "object");
+    let yaw = motion::body_yaw(env, object, std::f64::consts::FRAC_PI_2);
+    let (_, mut goals) = tray_drop(env, rng, yaw);
+    goals.push(Goal::Neutral { grip: Grip::Open, steps: NEUTRAL_STEPS });
+    (goals, tray_check(env, object))
+}

@@ -1,0 +1,214 @@
+//! The scripted policies: names and specs, success rates pinned into bands around what was
+//! measured (so a regression in control or physics shows), and the drawer prior policies never
+//! touching the target object.
+//!
+//! Measure all rates (≥ 100 episodes each):
+//! `SCRIPTED_EPISODES=100 cargo test --release --test scripted -- --ignored --nocapture measure`
+//! (`SCRIPTED_POLICIES=a,b` restricts the policies).
+
+use cog::env::{Environment, ObsMode};
+use cog::scripted;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+#[derive(Debug, Default, Clone, Copy)]
+struct Tally {
+    episodes: usize,
+    successes: usize,
+    /// Episodes in which the robot touched the drawer's target object at some step.
+    touched_target: usize,
+}
+
+impl Tally {
+    fn rate(&self) -> f64 {
+        self.successes as f64 / self.episodes.max(1) as f64
+    }
+    fn add(&mut self, o: Tally) {
+        self.episodes += o.episodes;
+        self.successes += o.successes;
+        self.touched_target += o.touched_target;
+    }
+}
+
+/// Runs `n` episodes of `name` (conditions in turn, seeds base..base+n) on two threads.
+fn run(name: &str, n: usize, base: u64) -> Tally {
+    let spec = scripted::spec(name).unwrap();
+    let worker = |k: usize| {
+        let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+        env.set_episode_len(spec.episode_len);
+        let touched = env.event_names().iter().position(|e| *e == "target_touched");
+        let mut policy = scripted::make(name).unwrap();
+        let mut t = Tally::default();
+        for e in (k..n).step_by(2) {
+            let seed = base + e as u64;
+            let condition = spec.conditions[e % spec.conditions.len()];
+            env.reset(condition, seed).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+            policy.reset(&env, &mut rng);
+            let mut touched_now = touched.map_or(false, |i| env.events()[i] > 0.5);
+            loop {
+                let a = policy.act(&env, &mut rng);
+                let s = env.step(&a).unwrap();
+                touched_now |= touched.map_or(false, |i| s.events[i] > 0.5);
+                if s.truncated {
+                    break;
+                }
+            }
+            t.episodes += 1;
+            t.successes += policy.succeeded(&env) as usize;
+            t.touched_target += touched_now as usize;
+        }
+        t
+    };
+    let mut total = Tally::default();
+    std::thread::scope(|s| {
+        let h: Vec<_> = (0..2).map(|k| s.spawn(move || worker(k))).collect();
+        for h in h {
+            total.add(h.join().unwrap());
+        }
+    });
+    total
+}
+
+/// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2.
+const MEASURED: &[(&str, f64)] = &[
+    ("grasp", 0.75),
+    ("pick_place", 0.69),
+    ("place", 0.97),
+    ("drawer_open", 0.67),
+    ("drawer_close", 0.68),
+    ("top_drawer_close", 0.97),
+    ("close_top_open_bottom", 0.77),
+    ("move_obstruction", 0.93),
+    ("grasp_distractor", 0.36),
+    ("pick_place_distractor", 0.49),
+    ("unhelpful", 0.48),
+    ("take_target", 0.74),
+];
+/// Band around the measured rate that the 50-episode runs must fall in.
+const BAND: f64 = 0.15;
+
+#[test]
+fn names_specs_and_errors() {
+    assert_eq!(scripted::NAMES.len(), MEASURED.len());
+    for (name, _) in MEASURED {
+        assert!(scripted::NAMES.contains(name));
+        let s = scripted::spec(name).unwrap();
+        let p = scripted::make(name).unwrap();
+        assert_eq!(p.name(), *name);
+        for c in s.conditions {
+            s.task.condition_index(c).unwrap();
+        }
+        assert!(s.episode_len >= s.task.episode_len());
+    }
+    assert_eq!(scripted::NAMES.iter().filter(|n| scripted::spec(n).unwrap().task_data).count(), 2);
+    let err = scripted::make("open_sesame").err().unwrap().to_string();
+    assert!(err.contains("open_sesame") && err.contains("drawer_open") && err.contains("take_target"), "{err}");
+    assert!(scripted::spec("nope").is_err());
+}
+
+fn check_band(names: &[&str]) {
+    let mut bad = Vec::new();
+    for name in names {
+        let want = MEASURED.iter().find(|(n, _)| n == name).unwrap().1;
+        let t = run(name, 50, 10_000);
+        println!("{name}: {}/{} = {:.2} (measured {want:.2})", t.successes, t.episodes, t.rate());
+        if (t.rate() - want).abs() > BAND {
+            bad.push(format!("{name}: {:.2} outside {want:.2} ± {BAND}", t.rate()));
+        }
+        if scripted::spec(name).unwrap().task.name() == "drawer" && !scripted::spec(name).unwrap().task_data {
+            assert_eq!(t.touched_target, 0, "{name} touched the target object");
+        }
+    }
+    assert!(bad.is_empty(), "{bad:?}");
+}
+
+#[test]
+fn pick_place_success_rates_stay_in_their_bands() {
+    check_band(&["grasp", "pick_place", "place"]);
+}
+
+#[test]
+fn drawer_skill_success_rates_stay_in_their_bands() {
+    check_band(&["drawer_open", "drawer_close", "top_drawer_close", "close_top_open_bottom", "move_obstruction"]);
+}
+
+#[test]
+fn drawer_object_success_rates_stay_in_their_bands() {
+    check_band(&["grasp_distractor", "pick_place_distractor", "unhelpful", "take_target"]);
+}
+
+/// The drawer prior data never touches the object inside the drawer: over seeds the band tests
+/// do not use, no step of any prior policy's episode has robot–target contact (and the task
+/// policy does touch it, so the event is live).
+#[test]
+fn drawer_prior_policies_never_touch_the_target() {
+    for name in scripted::NAMES {
+        let s = scripted::spec(name).unwrap();
+        if s.task.name() != "drawer" {
+            continue;
+        }
+        let t = run(name, 40, 30_000);
+        if s.task_data {
+            assert!(t.touched_target > t.episodes / 2, "{name}: the target_touched event fires when grasping it");
+        } else {
+            assert_eq!(t.touched_target, 0, "{name}: touched the target in {} of {} episodes", t.touched_target, t.episodes);
+        }
+    }
+}
+
+#[test]
+#[ignore]
+fn measure() {
+    let n: usize = std::env::var("SCRIPTED_EPISODES").ok().and_then(|v| v.parse().ok()).unwrap_or(100);
+    let only = std::env::var("SCRIPTED_POLICIES").ok();
+    for name in scripted::NAMES {
+        if only.as_ref().is_some_and(|o| !o.split(',').any(|x| x == *name)) {
+            continue;
+        }
+        let t0 = std::time::Instant::now();
+        let t = run(name, n, 10_000);
+        println!(
+            "{name:24} {:3}/{:3} = {:.2}  target touched in {:3} episodes  ({:.1} s)",
+            t.successes,
+            t.episodes,
+            t.rate(),
+            t.touched_target,
+            t0.elapsed().as_secs_f64()
+        );
+    }
+}
+
+/// Prints one episode step by step: `SCRIPTED_TRACE=policy:seed`.
+#[test]
+#[ignore]
+fn trace() {
+    let v = std::env::var("SCRIPTED_TRACE").unwrap_or_else(|_| "drawer_open:10000".into());
+    let (name, seed) = v.split_once(':').unwrap();
+    let seed: u64 = seed.parse().unwrap();
+    let spec = scripted::spec(name).unwrap();
+    let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+    env.set_episode_len(spec.episode_len);
+    env.reset(spec.conditions[(seed - 10_000) as usize % spec.conditions.len()], seed).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    let mut policy = scripted::make(name).unwrap();
+    policy.reset(&env, &mut rng);
+    println!("{:?}", env.event_names());
+    loop {
+        let a = policy.act(&env, &mut rng);
+        let s = env.step(&a).unwrap();
+        let p = env.sim.robot.ee_pos(&env.sim.data);
+        let mut ev: Vec<String> = s.events.iter().map(|v| format!("{v:.2}")).collect();
+        for b in ["object", "distractor_0", "distractor_1", "obstruction", "target_object"] {
+            if let Ok(id) = env.sim.model.body(b) {
+                let q = env.sim.data.xpos(id);
+                ev.push(format!("{b} [{:.3} {:.3} {:.3}]", q[0], q[1], q[2]));
+            }
+        }
+        println!("{:2} a [{}] ee [{:.3} {:.3} {:.3}] fing {:.4} | {}", env.t(), a.iter().map(|v| format!("{v:5.2}")).collect::<Vec<_>>().join(" "), p[0], p[1], p[2], env.sim.robot.finger_opening(&env.sim.data), ev.join(" "));
+        if s.truncated {
+            break;
+        }
+    }
+    println!("succeeded {}", policy.succeeded(&env));
+}
