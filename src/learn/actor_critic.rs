@@ -1,0 +1,328 @@
+//! The actor-critic core shared by [`super::cql::Cql`] and [`super::sac::Sac`]: twin Q-functions
+//! with twin Polyak targets, a tanh-Gaussian policy, automatic entropy tuning, and — for CQL — the
+//! conservative term of Equation 1. SAC is this with the conservative term switched off.
+//!
+//! One gradient step follows the original `CQLTrainer.train_from_torch` (avisingh599/cog,
+//! `rlkit/torch/sac/cql.py`): α update, policy loss against the *current* (pre-update) Q, Q loss,
+//! then the policy and Q steps, then the soft target update. Gradients are taken per parameter
+//! set (`run_backward` onto the Q parameters, then onto the policy parameters), so the policy loss
+//! never leaks into the Q step, and no parameter changes while a graph that uses it is alive (the
+//! in-place-operation error known from the public code's issue threads cannot arise).
+
+use super::data::{Batch, Sampler};
+use super::nets::{prepare_obs, random_crop, NetConfig, PolicyNet, QNet};
+use super::params::{grads, polyak, randn, save_named, string_tensor, uniform, Adam, Named, RngState, TensorFile};
+use super::policy::{load_policy_net, save_policy};
+use anyhow::{bail, Result};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use tch::{Device, Kind, Tensor};
+
+/// Settings of the shared core (filled from a [`super::cql::CqlConfig`] or [`super::sac::SacConfig`]).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct AcSettings {
+    pub net: NetConfig,
+    pub act_dim: i64,
+    pub seed: u64,
+    pub batch_size: usize,
+    pub discount: f64,
+    pub tau: f64,
+    pub q_lr: f64,
+    pub policy_lr: f64,
+    pub target_entropy: f64,
+    /// Weight of the CQL term; `None` = SAC.
+    pub cql_alpha: Option<f64>,
+    /// Subtract α·log π(a′|s′) in the backup (SAC); CQL(H) as run for COG does not (Appendix A.3).
+    pub backup_entropy: bool,
+    pub bc_warmstart_steps: u64,
+}
+
+/// Scalars logged per gradient step.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct TrainStats {
+    pub step: u64,
+    /// Bellman error ½·(MSE₁ + MSE₂).
+    pub bellman: f64,
+    /// The CQL term ½·(term₁ + term₂) (0 for SAC).
+    pub cql: f64,
+    pub policy_loss: f64,
+    pub alpha: f64,
+    pub alpha_loss: f64,
+    /// Mean Q₁(s, a) on the batch's dataset actions.
+    pub q_data: f64,
+    /// Mean log π(ã|s) of the policy's reparameterised samples.
+    pub log_pi: f64,
+}
+
+pub struct ActorCritic {
+    pub settings: AcSettings,
+    /// "cql" or "sac", recorded in checkpoints.
+    pub algo: &'static str,
+    pub device: Device,
+    pub policy: PolicyNet,
+    pub q1: QNet,
+    pub q2: QNet,
+    pub q1_target: QNet,
+    pub q2_target: QNet,
+    pub log_alpha: Tensor,
+    policy_params: Named,
+    q_params: Named,
+    target_params: Named,
+    opt_policy: Adam,
+    opt_q: Adam,
+    opt_alpha: Adam,
+    pub step: u64,
+    pub rng: ChaCha8Rng,
+}
+
+impl ActorCritic {
+    pub fn new(settings: AcSettings, algo: &'static str, device: Device) -> Result<Self> {
+        let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+        let a = settings.act_dim;
+        let policy = PolicyNet::new(&settings.net, a, &mut rng, device);
+        let q1 = QNet::new(&settings.net, a, &mut rng, device);
+        let q2 = QNet::new(&settings.net, a, &mut rng, device);
+        let (q1_target, q2_target) = (q1.target_copy(), q2.target_copy());
+        let log_alpha = Tensor::zeros([1], (Kind::Float, device)).set_requires_grad(true);
+        let policy_params = policy.named("policy");
+        let mut q_params = q1.named("q1");
+        q_params.extend(q2.named("q2"));
+        let mut target_params = q1_target.named("q1_target");
+        target_params.extend(q2_target.named("q2_target"));
+        let alpha_named = vec![("log_alpha".to_string(), log_alpha.shallow_clone())];
+        Ok(ActorCritic {
+            opt_policy: Adam::new(&policy_params, settings.policy_lr),
+            opt_q: Adam::new(&q_params, settings.q_lr),
+            // The original optimises log α with the policy's learning rate.
+            opt_alpha: Adam::new(&alpha_named, settings.policy_lr),
+            settings,
+            algo,
+            device,
+            policy,
+            q1,
+            q2,
+            q1_target,
+            q2_target,
+            log_alpha,
+            policy_params,
+            q_params,
+            target_params,
+            step: 0,
+            rng,
+        })
+    }
+
+    /// Samples a batch from `data` with the learner's RNG and takes one gradient step.
+    pub fn train_step(&mut self, data: &mut dyn Sampler) -> Result<TrainStats> {
+        let batch = data.sample(self.settings.batch_size, &mut self.rng, self.device)?;
+        self.update(&batch)
+    }
+
+    /// One gradient step on a given batch.
+    pub fn update(&mut self, batch: &Batch) -> Result<TrainStats> {
+        let s = &self.settings;
+        let dev = self.device;
+        let b = batch.len();
+        let a = s.act_dim;
+        if batch.action.size() != [b, a] {
+            bail!("batch actions have shape {:?}, expected [{b}, {a}]", batch.action.size());
+        }
+        // Randomness, in a fixed order, from the learner's RNG: crops, then the four policy noise
+        // draws, then the uniform actions.
+        let (obs, next_obs) = match &s.net {
+            NetConfig::Pixels { augment: true, crop_pad } => {
+                // One crop per image per step, shared by all networks that read it (the original
+                // re-crops inside every network call; sharing is what lets each encoder run once).
+                (random_crop(&batch.obs, *crop_pad, &mut self.rng), random_crop(&batch.next_obs, *crop_pad, &mut self.rng))
+            }
+            _ => (batch.obs.shallow_clone(), batch.next_obs.shallow_clone()),
+        };
+        // uint8 → float once per state set, shared by the policy and both Q (or target) networks.
+        let (obs, next_obs) = (prepare_obs(&obs), prepare_obs(&next_obs));
+        let eps_new = randn(&mut self.rng, &[b, a], dev);
+        let eps_curr = randn(&mut self.rng, &[b, a], dev);
+        let eps_next_backup = randn(&mut self.rng, &[b, a], dev);
+        let eps_next_cql = randn(&mut self.rng, &[b, a], dev);
+        let random_actions = uniform(&mut self.rng, &[b, a], 1.0, dev);
+
+        // ---- policy sample ã ~ π(·|s) (reparameterised) and the α update ----
+        let pi_s = self.policy.dist(&obs);
+        let (a_new, logp_new) = pi_s.sample(&eps_new);
+        // J(α) = −E[log α · (log π(ã|s) + H̄)], H̄ = target entropy (SAC, Haarnoja et al. 2018b).
+        let alpha_loss = -(&self.log_alpha * (logp_new.detach() + s.target_entropy)).mean(Kind::Float);
+        let g = grads(&alpha_loss, &[("log_alpha".into(), self.log_alpha.shallow_clone())], false);
+        self.opt_alpha.apply(&[("log_alpha".into(), self.log_alpha.shallow_clone())], &g);
+        let alpha = self.log_alpha.exp().detach();
+
+        // ---- actions that carry no gradient: a_curr ~ π(·|s), a′ ~ π(·|s′) (twice) ----
+        let (a_curr, logp_curr, a_next_backup, logp_next_backup, a_next_cql, logp_next_cql) = tch::no_grad(|| {
+            let (ac, lc) = pi_s.sample(&eps_curr);
+            let pi_n = self.policy.dist(&next_obs);
+            let (ab, lb) = pi_n.sample(&eps_next_backup);
+            let (an, ln) = pi_n.sample(&eps_next_cql);
+            (ac, lc, ab, lb, an, ln)
+        });
+
+        // ---- Bellman target y = r + γ(1 − d)·[min_j Q̄_j(s′, a′) (− α log π(a′|s′) for SAC)] ----
+        let y = tch::no_grad(|| {
+            let q1n = self.q1_target.q(&next_obs, &a_next_backup);
+            let q2n = self.q2_target.q(&next_obs, &a_next_backup);
+            let mut v = q1n.minimum(&q2n);
+            if s.backup_entropy {
+                v -= &alpha * &logp_next_backup;
+            }
+            &batch.reward + (1.0 - &batch.done) * s.discount * v
+        });
+
+        // ---- Q at s: each encoder and W_o·h(s) + b once, then the Q-loss action sets in one
+        // batched call — 0 dataset a, 1 uniform, 2 a_curr ~ π(·|s), 3 a′ ~ π(·|s′) — and ã (the
+        // policy loss's action) in a second call, so the Q backward does no work for ã's rows and
+        // the policy backward only propagates to ã (no Q weight gradients).
+        let bc_phase = self.step < s.bc_warmstart_steps;
+        let actions = if s.cql_alpha.is_some() {
+            Tensor::stack(&[batch.action.shallow_clone(), random_actions, a_curr, a_next_cql], 0)
+        } else {
+            batch.action.unsqueeze(0) // SAC needs only the dataset actions
+        };
+        let op1 = self.q1.obs_part(&self.q1.features(&obs));
+        let op2 = self.q2.obs_part(&self.q2.features(&obs));
+        let q1_all = self.q1.heads(&op1, &actions);
+        let q2_all = self.q2.heads(&op2, &actions);
+
+        // Bellman error, rlkit's MSE (Equation 1 writes ½·E[(Q − BQ̄)²]; the code uses MSELoss).
+        let bell1 = (q1_all.get(0) - &y).square().mean(Kind::Float);
+        let bell2 = (q2_all.get(0) - &y).square().mean(Kind::Float);
+        let mut q_loss = &bell1 + &bell2;
+        let mut cql_value = 0.0;
+        if let Some(w) = s.cql_alpha {
+            let c1 = cql_term(&q1_all, &logp_curr, &logp_next_cql, a);
+            let c2 = cql_term(&q2_all, &logp_curr, &logp_next_cql, a);
+            cql_value = 0.5 * (c1.double_value(&[]) + c2.double_value(&[])) * w;
+            q_loss += (c1 + c2) * w;
+        }
+
+        // ---- policy loss (against the pre-update Q, as the original) ----
+        let policy_loss = if bc_phase {
+            // BC warm start (Appendix A.3, first 10K steps): α·log π(ã|s) − log π(a_data|s).
+            (&alpha * &logp_new - pi_s.log_prob(&batch.action)).mean(Kind::Float)
+        } else {
+            // SAC policy improvement: α·log π(ã|s) − min_j Q_j(s, ã).
+            let a_new = a_new.unsqueeze(0);
+            let q_new = self.q1.heads(&op1, &a_new).minimum(&self.q2.heads(&op2, &a_new));
+            (&alpha * &logp_new - q_new.squeeze_dim(0)).mean(Kind::Float)
+        };
+
+        let g_q = grads(&q_loss, &self.q_params, true);
+        let g_pi = grads(&policy_loss, &self.policy_params, false);
+        self.opt_q.apply(&self.q_params, &g_q);
+        self.opt_policy.apply(&self.policy_params, &g_pi);
+        // Soft target update θ̄ ← (1 − τ)θ̄ + τθ, every step.
+        polyak(&self.target_params, &self.q_params, s.tau);
+        self.step += 1;
+
+        Ok(TrainStats {
+            step: self.step,
+            bellman: 0.5 * (bell1.double_value(&[]) + bell2.double_value(&[])),
+            cql: cql_value,
+            policy_loss: policy_loss.double_value(&[]),
+            alpha: alpha.double_value(&[0]),
+            alpha_loss: alpha_loss.double_value(&[]),
+            q_data: q1_all.get(0).mean(Kind::Float).double_value(&[]),
+            log_pi: logp_new.mean(Kind::Float).double_value(&[]),
+        })
+    }
+
+    /// min(Q₁, Q₂)(s, a) without gradients ([B]).
+    pub fn q_min(&self, obs: &Tensor, action: &Tensor) -> Tensor {
+        tch::no_grad(|| self.q1.q(obs, action).minimum(&self.q2.q(obs, action)))
+    }
+
+    /// The deterministic policy action tanh(mean) ([B, A]).
+    pub fn act_deterministic(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| self.policy.dist(obs).mode())
+    }
+
+    /// Writes the policy alone (loadable by [`super::policy::Policy::load`]).
+    pub fn save_policy(&self, path: &Path) -> Result<()> {
+        save_policy(&self.policy, &self.settings.net, path)
+    }
+
+    /// Initialises the policy from a policy file (BC-init: a BC-trained policy, then CQL).
+    /// Only the weights are taken; the policy optimiser starts fresh.
+    pub fn init_policy_from(&mut self, path: &Path) -> Result<()> {
+        let (net, meta) = load_policy_net(path, self.device)?;
+        if meta.net != self.settings.net || meta.act_dim != self.settings.act_dim {
+            bail!("{}: policy file is for {:?} with {} actions, learner is {:?}", path.display(), meta.net, meta.act_dim, self.settings.net);
+        }
+        let src = TensorFile { map: net.named("policy").into_iter().collect() };
+        src.load_into(&self.policy_params)
+    }
+
+    /// Everything needed to resume: networks, targets, log α, Adam moments, step, RNG state.
+    pub fn save_checkpoint(&self, path: &Path) -> Result<()> {
+        let mut named: Named = Vec::new();
+        named.extend(self.policy_params.iter().map(|(n, t)| (n.clone(), t.shallow_clone())));
+        named.extend(self.q_params.iter().map(|(n, t)| (n.clone(), t.shallow_clone())));
+        named.extend(self.target_params.iter().map(|(n, t)| (n.clone(), t.shallow_clone())));
+        named.push(("log_alpha".into(), self.log_alpha.shallow_clone()));
+        named.extend(self.opt_policy.state("adam_policy"));
+        named.extend(self.opt_q.state("adam_q"));
+        named.extend(self.opt_alpha.state("adam_alpha"));
+        let meta = CheckpointMeta { algo: self.algo.into(), step: self.step, rng: RngState::of(&self.rng), settings: self.settings.clone() };
+        named.push(("meta".into(), string_tensor(&serde_json::to_string(&meta)?)));
+        save_named(&named, path)
+    }
+
+    /// Restores a checkpoint into a learner built with the same settings.
+    pub fn load_checkpoint(&mut self, path: &Path) -> Result<()> {
+        let file = TensorFile::load(path, self.device)?;
+        let meta: CheckpointMeta = serde_json::from_str(&file.string("meta")?)?;
+        if meta.algo != self.algo {
+            bail!("{}: a {} checkpoint, not {}", path.display(), meta.algo, self.algo);
+        }
+        if meta.settings.net != self.settings.net || meta.settings.act_dim != self.settings.act_dim {
+            bail!("{}: checkpoint networks differ from this learner's", path.display());
+        }
+        file.load_into(&self.policy_params)?;
+        file.load_into(&self.q_params)?;
+        file.load_into(&self.target_params)?;
+        file.load_into(&[("log_alpha".into(), self.log_alpha.shallow_clone())])?;
+        self.opt_policy.load_state("adam_policy", &file)?;
+        self.opt_q.load_state("adam_q", &file)?;
+        self.opt_alpha.load_state("adam_alpha", &file)?;
+        self.step = meta.step;
+        self.rng = meta.rng.restore()?;
+        Ok(())
+    }
+}
+
+/// Metadata of a learner checkpoint.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CheckpointMeta {
+    pub algo: String,
+    pub step: u64,
+    pub rng: RngState,
+    pub settings: AcSettings,
+}
+
+/// The CQL(H) term of Equation 1 for one Q network, with the log-sum-exp over actions estimated
+/// by importance sampling from one action of each of three proposals (original `min_q_version=3`,
+/// `num_random=1` per Appendix A.3):
+///
+///   log Σ_a exp Q(s,a) ≈ logsumexp[ Q(s,a_unif) − log 0.5^|A|,
+///                                   Q(s,a′) − log π(a′|s′),   a′ ~ π(·|s′),
+///                                   Q(s,a_c) − log π(a_c|s),  a_c ~ π(·|s) ]
+///   term = E_s[log Σ_a exp Q(s,a)] − E_{s,a~D}[Q(s,a)].
+///
+/// The a′ drawn at the *next* state are evaluated at the *current* state s, with the density
+/// π(a′|s′) of the distribution they were drawn from: any proposal with known density is a valid
+/// importance-sampling proposal for log Σ_a exp Q(s,a), so Q(s, a′)/π(a′|s′) is correct — it is not
+/// Q(s′, a′). This is what the reference code does, a known point of confusion in its issue threads.
+/// (Up to a constant shift of log 3 for the average over three proposals, which has no gradient.)
+fn cql_term(q_all: &Tensor, logp_curr: &Tensor, logp_next: &Tensor, act_dim: i64) -> Tensor {
+    let random_density = (act_dim as f64) * 0.5f64.ln(); // log 0.5^|A|: U[-1,1]^|A| has density 0.5^|A|
+    let cat = Tensor::stack(&[q_all.get(1) - random_density, q_all.get(3) - logp_next, q_all.get(2) - logp_curr], 0);
+    cat.logsumexp([0], false).mean(Kind::Float) - q_all.get(0).mean(Kind::Float)
+}

@@ -1,0 +1,433 @@
+//! The networks: the paper's image network (Appendix A.2, Figure 8) and state MLPs, each as a
+//! Q-function (action joined at the first fully connected layer) and a tanh-Gaussian policy.
+//!
+//! Every network is *feature extractor → FC stack*. For images the extractor is the convolutional
+//! encoder; for state vectors it is the identity. The Q-function's first FC layer is split into an
+//! observation part `W_o` and an action part `W_a` (`W·[h; a] = W_o·h + W_a·a`, exactly), so the
+//! encoder and `W_o·h(s) + b` run once per state and only `W_a·a` and the layers above run once
+//! per action set; all action sets at a state go through the FC stack in one batched call.
+
+use super::params::{filled, leaf, uniform, Named};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use tch::{Device, Kind, Tensor};
+
+/// Image side (48×48 RGB in the simulated experiments, paper §5).
+pub const IMAGE_SIZE: i64 = 48;
+
+/// log σ bounds of the tanh-Gaussian policy (the brief's values, from the original COG policy).
+pub const LOG_STD_MIN: f64 = -5.0;
+pub const LOG_STD_MAX: f64 = 2.0;
+
+/// Which observation the networks read, and their widths.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum NetConfig {
+    /// The paper's image network (Appendix A.2 Figure 8; original `CNN`: kernels 3/3/3, 16
+    /// channels each, padding 1, max-pool 2 after the first two, FC 1024-512-256).
+    Pixels {
+        /// Random-crop augmentation: zero padding of `crop_pad` pixels, then a per-image random
+        /// 48×48 crop — the original `RandomCrop` in `rlkit/torch/conv_networks.py` pads with
+        /// zeros (`torch.zeros` then paste) and draws a separate offset for every image.
+        #[serde(default = "yes")]
+        augment: bool,
+        #[serde(default = "four")]
+        crop_pad: i64,
+    },
+    /// MLPs on a low-dimensional observation vector.
+    State {
+        obs_dim: i64,
+        /// Hidden widths. Default 256×3: the CQL authors' code for state-based tasks
+        /// (`hidden_sizes=[M, M, M]`, `M = 256`, CQL `examples/cql_mujoco_new.py`).
+        #[serde(default = "mlp_default")]
+        hidden: Vec<i64>,
+    },
+}
+
+fn yes() -> bool {
+    true
+}
+fn four() -> i64 {
+    4
+}
+fn mlp_default() -> Vec<i64> {
+    vec![256, 256, 256]
+}
+
+impl NetConfig {
+    pub fn pixels() -> Self {
+        NetConfig::Pixels { augment: true, crop_pad: 4 }
+    }
+    pub fn state(obs_dim: i64) -> Self {
+        NetConfig::State { obs_dim, hidden: mlp_default() }
+    }
+    fn hidden(&self) -> Vec<i64> {
+        match self {
+            NetConfig::Pixels { .. } => vec![1024, 512, 256],
+            NetConfig::State { hidden, .. } => hidden.clone(),
+        }
+    }
+    /// Initialisation of the FC layers as in the original code: for the image network every FC
+    /// layer (hidden and last) is U(±1e-4) (`CNN(init_w=1e-4)`); for MLPs rlkit's `Mlp` uses
+    /// fan-in uniform weights with bias 0.1 on hidden layers and U(±3e-3) on the last layer.
+    fn fc_init(&self) -> FcInit {
+        match self {
+            NetConfig::Pixels { .. } => FcInit { hidden_fanin: false, hidden_w: 1e-4, hidden_b: None, last_w: 1e-4 },
+            NetConfig::State { .. } => FcInit { hidden_fanin: true, hidden_w: 0.0, hidden_b: Some(0.1), last_w: 3e-3 },
+        }
+    }
+    /// Observation tensor shape without the batch dimension.
+    pub fn obs_shape(&self) -> Vec<i64> {
+        match self {
+            NetConfig::Pixels { .. } => vec![IMAGE_SIZE, IMAGE_SIZE, 3],
+            NetConfig::State { obs_dim, .. } => vec![*obs_dim],
+        }
+    }
+    pub fn is_pixels(&self) -> bool {
+        matches!(self, NetConfig::Pixels { .. })
+    }
+}
+
+struct FcInit {
+    hidden_fanin: bool,
+    hidden_w: f64,
+    hidden_b: Option<f64>,
+    last_w: f64,
+}
+
+/// A fully connected layer, `y = x·Wᵀ + b`, W [out, in].
+pub struct Linear {
+    pub w: Tensor,
+    pub b: Tensor,
+}
+
+impl Linear {
+    fn new(rng: &mut ChaCha8Rng, inp: i64, out: i64, w_bound: f64, b: Option<f64>, dev: Device) -> Self {
+        let w = leaf(uniform(rng, &[out, inp], w_bound, dev));
+        let b = leaf(match b {
+            Some(c) => filled(&[out], c, dev),
+            None => uniform(rng, &[out], w_bound, dev),
+        });
+        Linear { w, b }
+    }
+    pub fn forward(&self, x: &Tensor) -> Tensor {
+        x.linear(&self.w, Some(&self.b))
+    }
+    fn named(&self, prefix: &str, out: &mut Named) {
+        out.push((format!("{prefix}/w"), self.w.shallow_clone()));
+        out.push((format!("{prefix}/b"), self.b.shallow_clone()));
+    }
+}
+
+fn hidden_layer(rng: &mut ChaCha8Rng, init: &FcInit, inp: i64, out: i64, dev: Device) -> Linear {
+    let bound = if init.hidden_fanin { 1.0 / (inp as f64).sqrt() } else { init.hidden_w };
+    Linear::new(rng, inp, out, bound, init.hidden_b, dev)
+}
+
+/// The convolutional encoder: 3×3/16 (pad 1) → max-pool 2 → 3×3/16 → max-pool 2 → 3×3/16, ReLU
+/// after each (the original applies the pool before the ReLU; max-pool and ReLU commute).
+/// Conv weights Xavier-uniform, biases 0 (original `hidden_init=xavier_uniform_`, bias fill 0).
+pub struct ConvEncoder {
+    pub convs: Vec<(Tensor, Tensor)>,
+}
+
+/// Flattened encoder output: 16 channels × 12 × 12.
+pub const CONV_FEATURES: i64 = 16 * 12 * 12;
+
+impl ConvEncoder {
+    fn new(rng: &mut ChaCha8Rng, dev: Device) -> Self {
+        let mut convs = Vec::new();
+        let mut cin = 3;
+        for _ in 0..3 {
+            let cout = 16;
+            let bound = (6.0 / ((cin * 9 + cout * 9) as f64)).sqrt();
+            convs.push((leaf(uniform(rng, &[cout, cin, 3, 3], bound, dev)), leaf(filled(&[cout], 0.0, dev))));
+            cin = cout;
+        }
+        ConvEncoder { convs }
+    }
+
+    /// `x`: float images in NCHW logical order (any memory layout; channels-last is what
+    /// [`to_nchw_float`] gives). Returns [B, CONV_FEATURES].
+    pub fn forward(&self, x: &Tensor) -> Tensor {
+        let mut h = x.shallow_clone();
+        for (i, (w, b)) in self.convs.iter().enumerate() {
+            h = h.conv2d(w, Some(b), [1, 1], [1, 1], [1, 1], 1);
+            if i < 2 {
+                h = h.max_pool2d([2, 2], [2, 2], [0, 0], [1, 1], false);
+            }
+            h = h.relu();
+        }
+        // Flatten in the channels-last order (H, W, C): a free view for channels-last memory. The
+        // order of the flattened features is immaterial to a fully connected layer.
+        let b = h.size()[0];
+        h.permute([0, 2, 3, 1]).reshape([b, CONV_FEATURES])
+    }
+
+    fn named(&self, prefix: &str, out: &mut Named) {
+        for (i, (w, b)) in self.convs.iter().enumerate() {
+            out.push((format!("{prefix}/conv{i}/w"), w.shallow_clone()));
+            out.push((format!("{prefix}/conv{i}/b"), b.shallow_clone()));
+        }
+    }
+}
+
+/// uint8 HWC images [B, 48, 48, 3] → float NCHW view with channels-last memory, scaled to [0, 1].
+pub fn to_nchw_float(obs: &Tensor) -> Tensor {
+    (obs.to_kind(Kind::Float) / 255.0).permute([0, 3, 1, 2])
+}
+
+/// Random-crop augmentation of a uint8 HWC batch: pad each side with `pad` zero pixels, then crop
+/// 48×48 at a per-image offset in [0, 2·pad] drawn from `rng` (as the original `RandomCrop`).
+pub fn random_crop(obs: &Tensor, pad: i64, rng: &mut ChaCha8Rng) -> Tensor {
+    use rand::Rng;
+    let b = obs.size()[0];
+    let oy: Vec<i64> = (0..b).map(|_| rng.gen_range(0..=2 * pad)).collect();
+    let ox: Vec<i64> = (0..b).map(|_| rng.gen_range(0..=2 * pad)).collect();
+    if obs.device() == Device::Cpu && obs.kind() == Kind::Uint8 {
+        crop_cpu(obs, pad, &oy, &ox)
+    } else {
+        crop_indexed(obs, pad, &oy, &ox)
+    }
+}
+
+/// The crop by tensor indexing (any device): out[b, i, j] = padded[b, oy[b] + i, ox[b] + j].
+pub fn crop_indexed(obs: &Tensor, pad: i64, oy: &[i64], ox: &[i64]) -> Tensor {
+    let s = obs.size();
+    let (b, h, w) = (s[0], s[1], s[2]);
+    let dev = obs.device();
+    // Zero-pad H and W (dims 1, 2 of HWC): constant_pad_nd pads the last dims first.
+    let padded = obs.constant_pad_nd([0, 0, pad, pad, pad, pad]);
+    let oy = Tensor::from_slice(oy).to_device(dev);
+    let ox = Tensor::from_slice(ox).to_device(dev);
+    let ar_h = Tensor::arange(h, (Kind::Int64, dev));
+    let ar_w = Tensor::arange(w, (Kind::Int64, dev));
+    let bi = Tensor::arange(b, (Kind::Int64, dev)).view([b, 1, 1]);
+    let rows = (oy.view([b, 1]) + ar_h.view([1, h])).view([b, h, 1]);
+    let cols = (ox.view([b, 1]) + ar_w.view([1, w])).view([b, 1, w]);
+    padded.index(&[Some(bi), Some(rows), Some(cols)])
+}
+
+/// The same crop with row copies on the host (CPU uint8 batches; several times faster).
+pub fn crop_cpu(obs: &Tensor, pad: i64, oy: &[i64], ox: &[i64]) -> Tensor {
+    let s = obs.size();
+    let (b, h, w, c) = (s[0] as usize, s[1] as usize, s[2] as usize, s[3] as usize);
+    let src = Vec::<u8>::try_from(&obs.contiguous().view([-1])).expect("uint8 image batch");
+    let mut out = vec![0u8; src.len()];
+    let pad = pad as isize;
+    for n in 0..b {
+        // Output pixel (i, j) reads input pixel (i + oy − pad, j + ox − pad), zero outside.
+        let (dy, dx) = (oy[n] as isize - pad, ox[n] as isize - pad);
+        let (j0, j1) = ((-dx).max(0) as usize, ((w as isize) - dx).min(w as isize).max(0) as usize);
+        if j0 >= j1 {
+            continue;
+        }
+        for i in 0..h {
+            let si = i as isize + dy;
+            if si < 0 || si >= h as isize {
+                continue;
+            }
+            let (so, oo) = ((n * h + si as usize) * w * c, (n * h + i) * w * c);
+            let sj0 = (j0 as isize + dx) as usize;
+            out[oo + j0 * c..oo + j1 * c].copy_from_slice(&src[so + sj0 * c..so + (sj0 + j1 - j0) * c]);
+        }
+    }
+    Tensor::from_slice(&out).view([b as i64, h as i64, w as i64, c as i64])
+}
+
+/// Observation features: the encoder output for images, the raw vector for states. Images may be
+/// given as stored (uint8 [B, 48, 48, 3]) or already through [`prepare_obs`] (float, NCHW logical).
+fn features(enc: &Option<ConvEncoder>, obs: &Tensor) -> Tensor {
+    match enc {
+        Some(e) if obs.kind() == Kind::Uint8 => e.forward(&to_nchw_float(obs)),
+        Some(e) => e.forward(obs),
+        None => obs.shallow_clone(),
+    }
+}
+
+/// Converts a batch once for several networks: uint8 images → float NCHW channels-last in [0, 1];
+/// anything else unchanged.
+pub fn prepare_obs(obs: &Tensor) -> Tensor {
+    if obs.kind() == Kind::Uint8 {
+        to_nchw_float(obs)
+    } else {
+        obs.shallow_clone()
+    }
+}
+
+fn feature_dim(cfg: &NetConfig) -> i64 {
+    match cfg {
+        NetConfig::Pixels { .. } => CONV_FEATURES,
+        NetConfig::State { obs_dim, .. } => *obs_dim,
+    }
+}
+
+/// Q(s, a): features → [W_o·h + W_a·a + b] → ReLU → hidden layers → scalar.
+pub struct QNet {
+    pub enc: Option<ConvEncoder>,
+    /// First FC layer split: observation part [H1, F], action part [H1, A], bias [H1].
+    pub w_obs: Tensor,
+    pub w_act: Tensor,
+    pub b0: Tensor,
+    pub layers: Vec<Linear>,
+    pub out: Linear,
+}
+
+impl QNet {
+    pub fn new(cfg: &NetConfig, act_dim: i64, rng: &mut ChaCha8Rng, dev: Device) -> Self {
+        let enc = cfg.is_pixels().then(|| ConvEncoder::new(rng, dev));
+        let init = cfg.fc_init();
+        let hidden = cfg.hidden();
+        let f = feature_dim(cfg);
+        // Draw the first layer as one [H1, F + A] matrix (as the original's one Linear), then split.
+        let first = hidden_layer(rng, &init, f + act_dim, hidden[0], dev);
+        let (w_obs, w_act) = tch::no_grad(|| (first.w.narrow(1, 0, f).copy(), first.w.narrow(1, f, act_dim).copy()));
+        let mut layers = Vec::new();
+        for i in 1..hidden.len() {
+            layers.push(hidden_layer(rng, &init, hidden[i - 1], hidden[i], dev));
+        }
+        let out = Linear::new(rng, *hidden.last().unwrap(), 1, init.last_w, None, dev);
+        QNet { enc, w_obs: leaf(w_obs), w_act: leaf(w_act), b0: first.b, layers, out }
+    }
+
+    /// Observation features h(s) ([B, F]).
+    pub fn features(&self, obs: &Tensor) -> Tensor {
+        features(&self.enc, obs)
+    }
+
+    /// The state part of the first layer, `W_o·h(s) + b` ([B, H1]), computed once per state.
+    pub fn obs_part(&self, feats: &Tensor) -> Tensor {
+        feats.linear(&self.w_obs, Some(&self.b0))
+    }
+
+    /// Q-values for K action sets at the same B states: `actions` [K, B, A] → [K, B].
+    pub fn heads(&self, obs_part: &Tensor, actions: &Tensor) -> Tensor {
+        let s = actions.size();
+        let (k, b) = (s[0], s[1]);
+        let mut h = (obs_part.unsqueeze(0) + actions.matmul(&self.w_act.tr())).relu();
+        h = h.view([k * b, -1]);
+        for l in &self.layers {
+            h = l.forward(&h).relu();
+        }
+        self.out.forward(&h).view([k, b])
+    }
+
+    /// Q(s, a) for one action per state ([B, A] → [B]).
+    pub fn q(&self, obs: &Tensor, action: &Tensor) -> Tensor {
+        let op = self.obs_part(&self.features(obs));
+        self.heads(&op, &action.unsqueeze(0)).squeeze_dim(0)
+    }
+
+    pub fn named(&self, prefix: &str) -> Named {
+        let mut out = Vec::new();
+        if let Some(e) = &self.enc {
+            e.named(prefix, &mut out);
+        }
+        out.push((format!("{prefix}/fc0/w_obs"), self.w_obs.shallow_clone()));
+        out.push((format!("{prefix}/fc0/w_act"), self.w_act.shallow_clone()));
+        out.push((format!("{prefix}/fc0/b"), self.b0.shallow_clone()));
+        for (i, l) in self.layers.iter().enumerate() {
+            l.named(&format!("{prefix}/fc{}", i + 1), &mut out);
+        }
+        self.out.named(&format!("{prefix}/out"), &mut out);
+        out
+    }
+
+    /// A detached copy (a target network): same values, no gradients.
+    pub fn target_copy(&self) -> Self {
+        use super::params::detached_copy as c;
+        QNet {
+            enc: self.enc.as_ref().map(|e| ConvEncoder { convs: e.convs.iter().map(|(w, b)| (c(w), c(b))).collect() }),
+            w_obs: c(&self.w_obs),
+            w_act: c(&self.w_act),
+            b0: c(&self.b0),
+            layers: self.layers.iter().map(|l| Linear { w: c(&l.w), b: c(&l.b) }).collect(),
+            out: Linear { w: c(&self.out.w), b: c(&self.out.b) },
+        }
+    }
+}
+
+/// The tanh-Gaussian policy π(a|s): features → hidden layers → (mean, log σ) → a = tanh(u),
+/// u ~ N(mean, σ²). Two last layers (mean and log σ) as the original `TanhGaussianPolicy`.
+pub struct PolicyNet {
+    pub enc: Option<ConvEncoder>,
+    pub layers: Vec<Linear>,
+    pub mean: Linear,
+    pub log_std: Linear,
+    pub act_dim: i64,
+}
+
+/// The Gaussian before the tanh at a batch of states.
+pub struct Gaussian {
+    pub mean: Tensor,
+    pub log_std: Tensor,
+}
+
+/// log(1 − tanh(u)²) = 2·(log 2 − u − softplus(−2u)), the numerically stable form of the tanh
+/// change-of-variables term (rlkit writes log(1 − tanh(u)² + 1e-6)).
+fn log_dtanh(u: &Tensor) -> Tensor {
+    ((-u * 2.0).softplus() + u - std::f64::consts::LN_2) * -2.0
+}
+
+const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_7;
+
+impl Gaussian {
+    /// A reparameterised sample a = tanh(mean + σ·ε) with its log-density log π(a|s) ([.., A], [..]).
+    /// `eps` has the shape of `mean` (or a leading sample dimension broadcast against it).
+    pub fn sample(&self, eps: &Tensor) -> (Tensor, Tensor) {
+        let u = &self.mean + self.log_std.exp() * eps;
+        let logp = (eps * eps * -0.5 - &self.log_std - HALF_LOG_2PI - log_dtanh(&u)).sum_dim_intlist(-1, false, Kind::Float);
+        (u.tanh(), logp)
+    }
+
+    /// log π(a|s) of given actions in (−1, 1), clipped to ±(1 − 1e-6) before atanh.
+    pub fn log_prob(&self, action: &Tensor) -> Tensor {
+        let a = action.clamp(-1.0 + 1e-6, 1.0 - 1e-6);
+        let u = a.atanh();
+        let z = (&u - &self.mean) * (-&self.log_std).exp();
+        (&z * &z * -0.5 - &self.log_std - HALF_LOG_2PI - log_dtanh(&u)).sum_dim_intlist(-1, false, Kind::Float)
+    }
+
+    /// The deterministic action tanh(mean).
+    pub fn mode(&self) -> Tensor {
+        self.mean.tanh()
+    }
+}
+
+impl PolicyNet {
+    pub fn new(cfg: &NetConfig, act_dim: i64, rng: &mut ChaCha8Rng, dev: Device) -> Self {
+        let enc = cfg.is_pixels().then(|| ConvEncoder::new(rng, dev));
+        let init = cfg.fc_init();
+        let hidden = cfg.hidden();
+        let mut layers = Vec::new();
+        let mut inp = feature_dim(cfg);
+        for &h in &hidden {
+            layers.push(hidden_layer(rng, &init, inp, h, dev));
+            inp = h;
+        }
+        let mean = Linear::new(rng, inp, act_dim, init.last_w, None, dev);
+        let log_std = Linear::new(rng, inp, act_dim, init.last_w, None, dev);
+        PolicyNet { enc, layers, mean, log_std, act_dim }
+    }
+
+    pub fn dist(&self, obs: &Tensor) -> Gaussian {
+        let mut h = features(&self.enc, obs);
+        for l in &self.layers {
+            h = l.forward(&h).relu();
+        }
+        Gaussian { mean: self.mean.forward(&h), log_std: self.log_std.forward(&h).clamp(LOG_STD_MIN, LOG_STD_MAX) }
+    }
+
+    pub fn named(&self, prefix: &str) -> Named {
+        let mut out = Vec::new();
+        if let Some(e) = &self.enc {
+            e.named(prefix, &mut out);
+        }
+        for (i, l) in self.layers.iter().enumerate() {
+            l.named(&format!("{prefix}/fc{i}"), &mut out);
+        }
+        self.mean.named(&format!("{prefix}/mean"), &mut out);
+        self.log_std.named(&format!("{prefix}/log_std"), &mut out);
+        out
+    }
+}

@@ -1,0 +1,133 @@
+//! One seed ⇒ one run; a checkpoint-resumed run equals an uninterrupted one bitwise (CPU); policy
+//! files load alone; BC-init copies a BC policy into CQL.
+
+mod learn_support;
+use cog::learn::*;
+use learn_support::*;
+
+fn cfg() -> CqlConfig {
+    // bc_warmstart_steps 5 so the 12-step runs cross from the BC phase into the Q phase.
+    CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32] }, act_dim: 2, seed: 11, batch_size: 64, bc_warmstart_steps: 5, ..Default::default() }
+}
+
+fn run(l: &mut Cql, data: &mut InMemory, n: usize) -> Vec<TrainStats> {
+    (0..n).map(|_| l.train_step(data).unwrap()).collect()
+}
+
+fn all_params(l: &Cql) -> Vec<Vec<f32>> {
+    let mut v = l.policy.named("p");
+    v.extend(l.q1.named("q1"));
+    v.extend(l.q2.named("q2"));
+    v.extend(l.q1_target.named("t1"));
+    v.push(("a".into(), l.log_alpha.shallow_clone()));
+    v.iter().map(|(_, t)| Vec::<f32>::try_from(&t.detach().contiguous().view([-1])).unwrap()).collect()
+}
+
+#[test]
+fn same_seed_same_losses() {
+    cog::device::set_torch_threads(1);
+    let mut d = union(1);
+    let a = run(&mut Cql::new(&cfg()).unwrap(), &mut d, 12);
+    let b = run(&mut Cql::new(&cfg()).unwrap(), &mut d, 12);
+    assert_eq!(a, b);
+    let c = run(&mut Cql::new(&CqlConfig { seed: 12, ..cfg() }).unwrap(), &mut d, 12);
+    assert_ne!(a, c, "another seed should give another run");
+}
+
+#[test]
+fn checkpoint_resume_is_bitwise_identical() {
+    cog::device::set_torch_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("cql.ckpt");
+    let mut d = union(2);
+    let mut full = Cql::new(&cfg()).unwrap();
+    let straight = run(&mut full, &mut d, 12);
+    let mut first = Cql::new(&cfg()).unwrap();
+    run(&mut first, &mut d, 4);
+    first.save_checkpoint(&ck).unwrap();
+    drop(first);
+    let mut resumed = Cql::new(&CqlConfig { seed: 999, ..cfg() }).unwrap(); // init overwritten by the load
+    resumed.load_checkpoint(&ck).unwrap();
+    let rest = run(&mut resumed, &mut d, 8);
+    assert_eq!(&straight[4..], &rest[..]);
+    assert_eq!(all_params(&full), all_params(&resumed));
+
+    // A SAC learner refuses a CQL checkpoint.
+    let mut sac = Sac::new(&SacConfig { net: cfg().net, act_dim: 2, ..Default::default() }).unwrap();
+    assert!(sac.load_checkpoint(&ck).is_err());
+}
+
+#[test]
+fn bc_checkpoint_resume_is_identical() {
+    cog::device::set_torch_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("bc.ckpt");
+    let c = BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32] }, act_dim: 2, batch_size: 64, entropy_weight: 0.1, ..Default::default() };
+    let mut d = union(3);
+    let mut full = Bc::new(&c).unwrap();
+    let straight: Vec<_> = (0..8).map(|_| full.train_step(&mut d).unwrap()).collect();
+    let mut first = Bc::new(&c).unwrap();
+    for _ in 0..3 {
+        first.train_step(&mut d).unwrap();
+    }
+    first.save_checkpoint(&ck).unwrap();
+    let mut resumed = Bc::new(&BcConfig { seed: 5, ..c.clone() }).unwrap();
+    resumed.load_checkpoint(&ck).unwrap();
+    let rest: Vec<_> = (0..5).map(|_| resumed.train_step(&mut d).unwrap()).collect();
+    assert_eq!(&straight[3..], &rest[..]);
+}
+
+#[test]
+fn policy_file_loads_alone_and_bc_init() {
+    cog::device::set_torch_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let pf = dir.path().join("bc.policy");
+    let mut d = union(4);
+    let mut bc = Bc::new(&BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32] }, act_dim: 2, batch_size: 64, ..Default::default() }).unwrap();
+    for _ in 0..20 {
+        bc.train_step(&mut d).unwrap();
+    }
+    bc.save_policy(&pf).unwrap();
+    let obs = states_of(&d, 16);
+    let want = bc.act_deterministic(&obs);
+    let mut p = Policy::load(&pf).unwrap();
+    assert!(p.act_batch(&obs, true).equal(&want));
+    let one = p.act_vec(Obs::State(&[0.1, -0.2]), true).unwrap();
+    assert_eq!(one.len(), 2);
+    assert!(p.act(Obs::State(&[0.1, -0.2]), true).is_err(), "2-dim policy is not an 8-dim action");
+    let s = p.act_vec(Obs::State(&[0.1, -0.2]), false).unwrap();
+    assert!(s.iter().all(|v| v.abs() < 1.0));
+
+    // BC-init: CQL's policy starts as the BC policy.
+    let mut cql = Cql::new(&cfg()).unwrap();
+    assert!(!cql.act_deterministic(&obs).equal(&want));
+    cql.init_policy_from(&pf).unwrap();
+    assert!(cql.act_deterministic(&obs).equal(&want));
+    cql.train_step(&mut d).unwrap();
+}
+
+#[test]
+fn config_rejects_unknown_fields_and_defaults_are_the_papers() {
+    let c: CqlConfig = toml::from_str("seed = 3\n[net]\nkind = \"state\"\nobs_dim = 4\n").unwrap();
+    assert_eq!((c.batch_size, c.discount, c.tau, c.q_lr, c.policy_lr, c.cql_alpha, c.bc_warmstart_steps), (256, 0.99, 0.005, 3e-4, 1e-4, 1.0, 10_000));
+    assert_eq!(c.settings().target_entropy, -8.0);
+    assert!(toml::from_str::<CqlConfig>("sed = 3\n").is_err());
+    assert!(toml::from_str::<SacConfig>("cql_alpha = 1.0\n").is_err());
+    assert!(toml::from_str::<BcConfig>("[net]\nkind = \"pixels\"\nagument = true\n").is_err());
+    let p: CqlConfig = toml::from_str("").unwrap();
+    assert_eq!(p.net, NetConfig::Pixels { augment: true, crop_pad: 4 });
+}
+
+#[test]
+fn mixture_draws_fixed_shares() {
+    use rand::SeedableRng;
+    let mut m = Mixture { parts: vec![(Box::new(prior_data(1)), 0.75), (Box::new(task_data(1)), 0.25)] };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let b = m.sample(256, &mut rng, tch::Device::Cpu).unwrap();
+    assert_eq!(b.len(), 256);
+    assert_eq!(b.obs.size(), [256, 2]);
+    // The prior share (first 192 rows) is reward-free; the task share holds rewards.
+    assert_eq!(b.reward.narrow(0, 0, 192).sum(tch::Kind::Float).double_value(&[]), 0.0);
+    assert!(b.reward.narrow(0, 192, 64).sum(tch::Kind::Float).double_value(&[]) > 0.0);
+    assert_eq!(m.len(), prior_data(1).len() + task_data(1).len());
+}
