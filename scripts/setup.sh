@@ -29,7 +29,7 @@ if [ "$(id -u)" -ne 0 ]; then
 fi
 
 # --- Debian packages --------------------------------------------------------------------------
-PKGS=(libmujoco-dev libosmesa6-dev libclang-dev clang pkg-config gcc python3 python3-pip python3-venv)
+PKGS=(libmujoco-dev libosmesa6-dev libclang-dev clang pkg-config gcc python3 python3-pip python3-venv fonts-dejavu-core)
 missing=()
 for p in "${PKGS[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

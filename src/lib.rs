@@ -10,6 +10,7 @@ pub mod bench;
 pub mod data;
 pub mod device;
 pub mod env;
+pub mod experiment;
 pub mod learn;
 pub mod mujoco;
 pub mod rollout;

@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 use cog::data::collect::{default_policies, CollectSpec};
 use cog::data::{DataKind, Dataset, PolicyShare};
 use cog::env::{Environment, ObsMode, TaskKind};
+use cog::experiment::runner::{act_policy, evaluate, LearnedActor};
 use cog::rollout::{Actor, RolloutOptions, Scripted};
 use cog::mujoco::{Data, Model, RenderQuality, Renderer};
 use std::path::PathBuf;
@@ -110,6 +111,31 @@ enum Command {
         no_frames: bool,
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
+    },
+    /// Evaluate a saved policy from one initial condition and print its success rate.
+    ///
+    /// The policy file is a cell's `policy.pt` (or any file written by a learner's save_policy);
+    /// its network says whether it sees pixels or states. Success = the task solved at the last
+    /// step of the episode, as in the experiment runner's final evaluation (the same code).
+    Eval {
+        #[arg(long, value_name = "FILE")]
+        checkpoint: PathBuf,
+        #[arg(long, value_enum)]
+        task: TaskKind,
+        #[arg(long, value_name = "NAME")]
+        condition: String,
+        #[arg(long, default_value_t = 250)]
+        trials: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Episode length (default: the task's).
+        #[arg(long)]
+        episode_len: Option<usize>,
+        /// Also record this many episodes as image sequences into --rollouts DIR.
+        #[arg(long, value_name = "DIR")]
+        rollouts: Option<PathBuf>,
+        #[arg(long, default_value_t = 2)]
+        rollout_episodes: usize,
     },
     /// Measure speed on this machine (one thread) and print a table.
     #[command(subcommand)]
@@ -230,9 +256,14 @@ fn rollout(task: TaskKind, condition: &str, policy: &str, episodes: usize, seed:
     let mut env = Environment::new(task, ObsMode::State)?;
     let mut actor: Box<dyn Actor> = match policy.strip_prefix("scripted:") {
         Some(name) => Box::new(Scripted(cog::scripted::make(name)?)),
-        None => anyhow::bail!(
-            "--policy {policy}: learned-policy checkpoints are not supported yet; use scripted:NAME"
-        ),
+        None => {
+            let p = cog::learn::Policy::load(std::path::Path::new(policy))
+                .with_context(|| format!("--policy {policy}: not scripted:NAME and not a loadable policy file"))?;
+            if p.meta.net.is_pixels() {
+                env = Environment::new(task, ObsMode::Pixels)?;
+            }
+            Box::new(LearnedActor(p))
+        }
     };
     let opts = RolloutOptions { condition: condition.to_string(), episodes, seed, view_size: size, frames };
     let eps = cog::rollout::record(&mut env, actor.as_mut(), &opts, out)?;
@@ -243,6 +274,33 @@ fn rollout(task: TaskKind, condition: &str, policy: &str, episodes: usize, seed:
         print!("; the scripted policy reached its own goal in {}/{}", goals.iter().filter(|&&g| g).count(), goals.len());
     }
     println!(")");
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn eval(checkpoint: &PathBuf, task: TaskKind, condition: &str, trials: usize, seed: u64, episode_len: Option<usize>,
+        rollouts: Option<PathBuf>, rollout_episodes: usize) -> Result<()> {
+    task.condition_index(condition)?;
+    let mut policy = cog::learn::Policy::load(checkpoint).with_context(|| format!("{}: cannot load the policy", checkpoint.display()))?;
+    let obs = if policy.meta.net.is_pixels() { ObsMode::Pixels } else { ObsMode::State };
+    let mut env = Environment::new(task, obs)?;
+    if let Some(n) = episode_len {
+        env.set_episode_len(n);
+    }
+    if obs == ObsMode::State && !policy.meta.net.obs_shape().contains(&(env.state_dim() as i64)) {
+        anyhow::bail!("{}: the policy reads {:?} observations, task {} has {} state numbers", checkpoint.display(), policy.meta.net.obs_shape(), task.name(), env.state_dim());
+    }
+    let start = std::time::Instant::now();
+    let k = evaluate(&mut env, &mut |o| act_policy(&mut policy, o), condition, trials, seed)?;
+    println!(
+        "{}: task {}, condition {condition}: success rate {:.3} ({k}/{trials} trials, seed {seed}, {:.1} s)",
+        checkpoint.display(), task.name(), k as f64 / trials as f64, start.elapsed().as_secs_f64()
+    );
+    if let Some(dir) = rollouts {
+        let opts = RolloutOptions { condition: condition.to_string(), episodes: rollout_episodes, seed, view_size: 256, frames: true };
+        cog::rollout::record(&mut env, &mut LearnedActor(policy), &opts, &dir)?;
+        println!("wrote {rollout_episodes} rollouts under {}", dir.display());
+    }
     Ok(())
 }
 
@@ -329,6 +387,9 @@ fn main() -> ExitCode {
         Command::Bench(b) => bench(b),
         Command::Collect { task, kind, obs, transitions, seed, policies, episode_len, workers, out } => {
             collect(task, kind, obs, transitions, seed, policies, episode_len, workers, &out)
+        }
+        Command::Eval { checkpoint, task, condition, trials, seed, episode_len, rollouts, rollout_episodes } => {
+            eval(&checkpoint, task, &condition, trials, seed, episode_len, rollouts, rollout_episodes)
         }
         Command::Dataset(DatasetCmd::Info { file }) => Dataset::open(&file).and_then(|d| d.info()).map(|s| print!("{s}")),
         Command::Rollout { task, condition, policy, episodes, seed, size, no_frames, out } => {

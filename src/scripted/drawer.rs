@@ -10,7 +10,6 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::FRAC_PI_2;
 
-const NEUTRAL_STEPS: usize = 1000;
 /// Steps of "neutral" between two skills of one plan.
 const BETWEEN_STEPS: usize = 8;
 /// Fingers' opening axis along x (yaw +90°): the closed fingers lie along the bar handle.
@@ -56,7 +55,7 @@ fn push_top_closed(env: &Environment, rng: &mut ChaCha8Rng) -> Vec<Goal> {
 }
 
 fn finish(mut goals: Vec<Goal>, grip: Grip) -> Vec<Goal> {
-    goals.push(Goal::Neutral { grip, steps: NEUTRAL_STEPS });
+    goals.push(Goal::Neutral { grip, steps: super::motion::NEUTRAL_RETURN_STEPS });
     goals
 }
 

@@ -94,7 +94,13 @@ pub fn resolve(env: &Environment, p: &Point, anchor: [f64; 3]) -> [f64; 3] {
     out
 }
 
-/// A list of goals run in order; after the last one the arm stays at neutral.
+/// Steps of the neutral action that end every plan: enough for the servos to bring the arm back
+/// to its neutral pose from anywhere in the workspace (about 0.3 s).
+pub const NEUTRAL_RETURN_STEPS: usize = 8;
+/// Joint-angle error (rad) below which the arm counts as back at neutral.
+const NEUTRAL_TOLERANCE: f64 = 0.03;
+
+/// A list of goals run in order; after the last one the arm holds still where it is.
 pub struct Plan {
     goals: Vec<Goal>,
     i: usize,
@@ -130,7 +136,13 @@ impl Plan {
         let mut cmd = [0.0f64; ACTION_DIM];
         loop {
             let Some(goal) = self.goals.get(self.i).copied() else {
-                cmd[7] = 1.0;
+                // Done: hold still where the last goal left the arm (at neutral), the gripper
+                // latched as it is. Not the neutral action: a skill's end state is the next
+                // skill's (or the task's) start state, and idling there must not teach "press
+                // neutral" at the very state the task data starts from.
+                for k in 0..3 {
+                    cmd[k] = (GAIN * (self.anchor[k] - p[k]) / TRANSLATION_SCALE).clamp(-1.0, 1.0);
+                }
                 break;
             };
             match goal {
@@ -158,7 +170,12 @@ impl Plan {
                     cmd[6] = grip.value();
                 }
                 Goal::Neutral { grip, steps } => {
-                    if self.t >= steps {
+                    // Stop pressing "neutral" once the arm is there: the idle steps that follow
+                    // must not teach "press neutral" at the neutral pose itself.
+                    let q = env.sim.robot.arm_qpos(&env.sim.data);
+                    let home = env.sim.robot.neutral;
+                    let there = (0..6).all(|j| (q[j] - home[j]).abs() < NEUTRAL_TOLERANCE);
+                    if self.t >= steps || (self.t > 0 && there) {
                         self.advance(env);
                         continue;
                     }

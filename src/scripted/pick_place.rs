@@ -6,8 +6,6 @@ use crate::env::Environment;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-/// Steps of "neutral" that end every plan (the plan then stays at neutral to the episode's end).
-const NEUTRAL_STEPS: usize = 1000;
 /// Where drop points are drawn above the tray: its centre ± this (m, x and y).
 const TRAY_AIM: f64 = 0.02;
 
@@ -42,7 +40,7 @@ fn object_grasp(env: &Environment, rng: &mut ChaCha8Rng) -> (usize, GraspParams)
 pub fn grasp(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
     let (object, g) = object_grasp(env, rng);
     let mut goals = motion::grasp(&g);
-    goals.push(Goal::Neutral { grip: Grip::Close, steps: NEUTRAL_STEPS });
+    goals.push(Goal::Neutral { grip: Grip::Close, steps: super::motion::NEUTRAL_RETURN_STEPS });
     let half: [f64; 1] = numeric(env, "object_half_height");
     (goals, Check::Held { body: object, z: half[0] + 0.05 })
 }
@@ -86,7 +84,7 @@ pub fn pick_place(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check)
         goals.extend(put_down(xy, g.yaw, 0.14, drop_z, within, 3));
         Check::RestsNear { body: object, xy, radius: 0.05, max_z: 0.03 }
     };
-    goals.push(Goal::Neutral { grip: Grip::Open, steps: NEUTRAL_STEPS });
+    goals.push(Goal::Neutral { grip: Grip::Open, steps: super::motion::NEUTRAL_RETURN_STEPS });
     (goals, check)
 }
 
@@ -96,6 +94,6 @@ pub fn place(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
     let object = body(env, "object");
     let yaw = motion::body_yaw(env, object, std::f64::consts::FRAC_PI_2);
     let (_, mut goals) = tray_drop(env, rng, yaw);
-    goals.push(Goal::Neutral { grip: Grip::Open, steps: NEUTRAL_STEPS });
+    goals.push(Goal::Neutral { grip: Grip::Open, steps: super::motion::NEUTRAL_RETURN_STEPS });
     (goals, tray_check(env, object))
 }

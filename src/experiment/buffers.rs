@@ -1,0 +1,90 @@
+//! From datasets to the learners' replay buffers, per method: prior rewards zeroed for COG and
+//! SAC (the prior data carries no reward for the new task, paper §3), unions sampled uniformly as
+//! the original COG did, and the oracle's hand-picked successful trajectories.
+
+use super::config::Method;
+use crate::data::Dataset;
+use crate::learn::InMemory;
+use anyhow::{bail, Result};
+
+/// Which transitions of a dataset go into a buffer, and with which reward.
+#[derive(Debug, Clone, Copy)]
+pub struct Take {
+    /// Replace the stored reward by 0 (prior data for RL).
+    pub zero_rewards: bool,
+    /// Keep only episodes that reached their goal: for task data, episodes with a reward; for
+    /// prior data, episodes whose scripted skill succeeded.
+    pub successful_only: bool,
+}
+
+/// Appends the chosen transitions of `ds` to `buf` (created on first use).
+pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: bool) -> Result<usize> {
+    let m = &ds.meta;
+    let b = buf.get_or_insert_with(|| if m.pixels() { InMemory::new_pixels(8) } else { InMemory::new_state(m.state_dim(), 8) });
+    let t = m.episode_len;
+    let mut img = vec![0u8; 48 * 48 * 3];
+    let mut next = vec![0u8; 48 * 48 * 3];
+    let mut n = 0;
+    for e in 0..m.episodes {
+        let rewards = &ds.rewards[e * t..(e + 1) * t];
+        if take.successful_only {
+            let ok = if task_data { rewards.iter().any(|&r| r > 0.0) } else { ds.episode_success[e] != 0 };
+            if !ok {
+                continue;
+            }
+        }
+        for i in e * t..(e + 1) * t {
+            let (o, o2) = (ds.obs_index[i] as usize, ds.next_obs_index[i] as usize);
+            let r = if take.zero_rewards { 0.0 } else { ds.rewards[i] };
+            let a = &ds.actions[i * 8..(i + 1) * 8];
+            if m.pixels() {
+                ds.read_image(o, &mut img)?;
+                ds.read_image(o2, &mut next)?;
+                b.push_pixels(&img, a, r, &next, false)?;
+            } else {
+                b.push_state(ds.state(o), a, r, ds.state(o2), false)?;
+            }
+            n += 1;
+        }
+    }
+    Ok(n)
+}
+
+/// The buffers a method trains on: (first phase, second phase). Only bc_init has two phases
+/// (BC on the prior data, then CQL on the task data).
+pub fn for_method(method: Method, prior: &Dataset, task: &Dataset) -> Result<(InMemory, Option<InMemory>)> {
+    if prior.meta.obs_mode != task.meta.obs_mode || prior.meta.state_dim() != task.meta.state_dim() {
+        bail!("the prior and task datasets have different observations ({} vs {})", prior.path().display(), task.path().display());
+    }
+    let keep = Take { zero_rewards: false, successful_only: false };
+    let zeroed = Take { zero_rewards: true, successful_only: false };
+    let mut a = None;
+    let mut b = None;
+    match method {
+        Method::Cog | Method::Sac => {
+            append(&mut a, prior, zeroed, false)?;
+            append(&mut a, task, keep, true)?;
+        }
+        Method::NoPrior => {
+            append(&mut a, task, keep, true)?;
+        }
+        Method::BcInit => {
+            append(&mut a, prior, zeroed, false)?;
+            append(&mut b, task, keep, true)?;
+        }
+        Method::BcAll => {
+            append(&mut a, prior, keep, false)?;
+            append(&mut a, task, keep, true)?;
+        }
+        Method::BcOracle => {
+            let good = Take { zero_rewards: false, successful_only: true };
+            append(&mut a, prior, good, false)?;
+            append(&mut a, task, good, true)?;
+        }
+    }
+    let a = a.unwrap();
+    if crate::learn::Sampler::len(&a) == 0 {
+        bail!("{}: no transitions to train on (no successful episodes for bc_oracle?)", method.name());
+    }
+    Ok((a, b))
+}

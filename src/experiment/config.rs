@@ -1,0 +1,319 @@
+//! Experiment configs: one TOML file says what to collect, which methods to train with which
+//! seeds, how to evaluate, and where the output goes. Every key is checked: an unknown key, an
+//! unknown method or condition or a wrong type is one line naming the file, the key and what is
+//! accepted.
+
+use crate::data::DataKind;
+use crate::device::DeviceChoice;
+use crate::env::{ObsMode, TaskKind};
+use anyhow::{anyhow, bail, Result};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The methods of the paper's Table 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// CQL on the prior data (rewards set to 0) and the task data: the paper's method.
+    Cog,
+    /// CQL on the task data alone.
+    NoPrior,
+    /// Behaviour cloning on the prior data, then CQL on the task data from that policy.
+    BcInit,
+    /// Behaviour cloning on all the data.
+    BcAll,
+    /// Behaviour cloning on the successful trajectories only (task: rewarded; prior: the
+    /// scripted skill reached its goal), chosen from the recorded events.
+    BcOracle,
+    /// SAC on the prior (rewards 0) and task data: COG without the conservative term.
+    Sac,
+}
+
+pub const ALL_METHODS: [Method; 6] = [Method::NoPrior, Method::BcInit, Method::BcAll, Method::BcOracle, Method::Sac, Method::Cog];
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Cog => "cog",
+            Method::NoPrior => "no_prior",
+            Method::BcInit => "bc_init",
+            Method::BcAll => "bc_all",
+            Method::BcOracle => "bc_oracle",
+            Method::Sac => "sac",
+        }
+    }
+    /// Whether the method trains with CQL or SAC (else behaviour cloning only).
+    pub fn is_rl(self) -> bool {
+        matches!(self, Method::Cog | Method::NoPrior | Method::BcInit | Method::Sac)
+    }
+}
+
+/// One dataset: reuse a file, or collect it (once, shared by every cell) if it is missing.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetConfig {
+    /// A dataset to use as it is (it must match the task and observation mode).
+    pub path: Option<PathBuf>,
+    /// Transitions to collect (rounded up to whole episodes).
+    #[serde(default)]
+    pub transitions: usize,
+    #[serde(default)]
+    pub seed: u64,
+    /// Policy mixture, name -> weight (default: the paper's composition for the task).
+    pub policies: Option<BTreeMap<String, f64>>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataConfig {
+    pub prior: DatasetConfig,
+    pub task: DatasetConfig,
+    /// Collection worker threads (default: `workers` of the experiment).
+    pub workers: Option<usize>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainingConfig {
+    /// Gradient steps per cell (for bc_init: of the CQL phase).
+    pub gradient_steps: u64,
+    /// Behaviour-cloning pre-training steps of bc_init (default: gradient_steps / 2).
+    pub bc_init_steps: Option<u64>,
+    /// Write a checkpoint every this many steps (default: eval.every).
+    pub checkpoint_every: Option<u64>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvalConfig {
+    /// Evaluate every this many gradient steps.
+    pub every: u64,
+    /// Episodes per initial condition at each of those evaluations.
+    #[serde(default = "default_eval_episodes")]
+    pub episodes: usize,
+    /// Trials per initial condition in the final evaluation (250 in the paper).
+    #[serde(default = "default_final_trials")]
+    pub final_trials: usize,
+    /// Initial conditions to evaluate (default: all of the task's).
+    pub conditions: Option<Vec<String>>,
+    /// Recorded rollouts of each final policy per initial condition (first seed).
+    #[serde(default = "one")]
+    pub rollouts: usize,
+    /// Size of the large rollout view.
+    #[serde(default = "default_view")]
+    pub rollout_size: usize,
+}
+
+fn default_eval_episodes() -> usize {
+    10
+}
+fn default_final_trials() -> usize {
+    250
+}
+fn one() -> usize {
+    1
+}
+fn default_view() -> usize {
+    256
+}
+
+/// Learner hyperparameters; every key is optional and defaults to the learner's own default
+/// (the paper's, see `src/learn/cql.rs`, `sac.rs`, `bc.rs`).
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnerConfig {
+    pub batch_size: Option<usize>,
+    pub discount: Option<f64>,
+    pub tau: Option<f64>,
+    pub q_lr: Option<f64>,
+    pub policy_lr: Option<f64>,
+    pub cql_alpha: Option<f64>,
+    pub bc_warmstart_steps: Option<u64>,
+    pub target_entropy: Option<f64>,
+    /// Entropy weight of behaviour cloning.
+    pub bc_entropy_weight: Option<f64>,
+    /// Hidden widths of the state MLPs.
+    pub hidden: Option<Vec<i64>>,
+    /// Random-crop augmentation of the image network.
+    pub augment: Option<bool>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentConfig {
+    pub name: String,
+    pub task: TaskKind,
+    pub obs: ObsMode,
+    /// Episode length for collection and evaluation (default: the task's).
+    pub episode_len: Option<usize>,
+    pub methods: Vec<Method>,
+    pub seeds: Vec<u64>,
+    #[serde(default)]
+    pub device: DeviceChoice,
+    /// Cells trained at once, one torch thread each (default: the number of cores).
+    pub workers: Option<usize>,
+    /// Output folder (default: runs/NAME, relative to the working directory).
+    pub output: Option<PathBuf>,
+    pub data: DataConfig,
+    pub training: TrainingConfig,
+    pub eval: EvalConfig,
+    #[serde(default)]
+    pub learner: LearnerConfig,
+}
+
+/// A parsed and checked config, with where it came from.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    pub config: ExperimentConfig,
+    pub path: PathBuf,
+    pub text: String,
+    /// FNV-1a 64 of the file's bytes, hex.
+    pub hash: String,
+}
+
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// The built-in quickstart config, run by `run-experiment` without an argument.
+pub const QUICKSTART: &str = include_str!("../../configs/quickstart.toml");
+
+impl Loaded {
+    pub fn from_file(path: &Path) -> Result<Loaded> {
+        let text = std::fs::read_to_string(path).map_err(|e| anyhow!("{}: cannot read the config: {e}", path.display()))?;
+        Self::from_text(&text, path)
+    }
+
+    pub fn from_text(text: &str, path: &Path) -> Result<Loaded> {
+        let shown = path.display();
+        let de = toml::Deserializer::new(text);
+        let config: ExperimentConfig = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            let inner = e.into_inner();
+            let msg = inner.message().replace('\n', " ");
+            let line = inner.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+            let at = line.map(|l| format!(" (line {l})")).unwrap_or_default();
+            if key == "." || key.is_empty() {
+                anyhow!("{shown}: {msg}{at}")
+            } else {
+                anyhow!("{shown}: {key}: {msg}{at}")
+            }
+        })?;
+        let loaded = Loaded { config, path: path.to_path_buf(), text: text.to_string(), hash: format!("{:016x}", fnv1a64(text.as_bytes())) };
+        loaded.check().map_err(|e| anyhow!("{shown}: {e}"))?;
+        Ok(loaded)
+    }
+
+    /// Checks what the types cannot: names of conditions and policies, counts and sizes.
+    fn check(&self) -> Result<()> {
+        let c = &self.config;
+        if c.name.trim().is_empty() || c.name.contains('/') {
+            bail!("name: must be a non-empty name without '/'");
+        }
+        if c.methods.is_empty() {
+            bail!("methods: at least one of cog, no_prior, bc_init, bc_all, bc_oracle, sac");
+        }
+        for (i, m) in c.methods.iter().enumerate() {
+            if c.methods[..i].contains(m) {
+                bail!("methods: '{}' is listed twice", m.name());
+            }
+        }
+        if c.seeds.is_empty() {
+            bail!("seeds: at least one seed");
+        }
+        for (i, s) in c.seeds.iter().enumerate() {
+            if c.seeds[..i].contains(s) {
+                bail!("seeds: {s} is listed twice");
+            }
+        }
+        if c.episode_len == Some(0) {
+            bail!("episode_len: must be at least 1");
+        }
+        if c.workers == Some(0) || c.data.workers == Some(0) {
+            bail!("workers: must be at least 1");
+        }
+        if c.training.gradient_steps == 0 {
+            bail!("training.gradient_steps: must be at least 1");
+        }
+        if c.training.checkpoint_every == Some(0) {
+            bail!("training.checkpoint_every: must be at least 1");
+        }
+        if c.eval.every == 0 {
+            bail!("eval.every: must be at least 1");
+        }
+        if c.eval.episodes == 0 || c.eval.final_trials == 0 {
+            bail!("eval.episodes and eval.final_trials: must be at least 1");
+        }
+        if let Some(conds) = &c.eval.conditions {
+            if conds.is_empty() {
+                bail!("eval.conditions: at least one condition (or leave it out for all)");
+            }
+            for name in conds {
+                c.task.condition_index(name).map_err(|e| anyhow!("eval.conditions: {e}"))?;
+            }
+        }
+        for (key, d, kind) in [("data.prior", &c.data.prior, DataKind::Prior), ("data.task", &c.data.task, DataKind::Task)] {
+            if d.path.is_none() && d.transitions == 0 {
+                bail!("{key}: give a path to a dataset, or transitions to collect");
+            }
+            if let Some(p) = &d.policies {
+                if p.is_empty() {
+                    bail!("{key}.policies: at least one policy (or leave it out for the paper's mixture)");
+                }
+                for (name, &w) in p {
+                    if !(w > 0.0 && w.is_finite()) {
+                        bail!("{key}.policies.{name}: weight must be a positive number");
+                    }
+                    if name != "random" {
+                        let spec = crate::scripted::spec(name).map_err(|e| anyhow!("{key}.policies: {e}"))?;
+                        if spec.task != c.task {
+                            bail!("{key}.policies.{name}: a {} policy, but task is {}", spec.task.name(), c.task.name());
+                        }
+                        if kind == DataKind::Prior && spec.task_data {
+                            bail!("{key}.policies.{name}: a task-data policy in the prior data");
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(h) = &c.learner.hidden {
+            if h.is_empty() || h.iter().any(|&w| w <= 0) {
+                bail!("learner.hidden: positive layer widths, e.g. [256, 256, 256]");
+            }
+        }
+        Ok(())
+    }
+
+    pub fn output_dir(&self) -> PathBuf {
+        self.config.output.clone().unwrap_or_else(|| PathBuf::from("runs").join(&self.config.name))
+    }
+
+    pub fn episode_len(&self) -> usize {
+        self.config.episode_len.unwrap_or(self.config.task.episode_len())
+    }
+
+    pub fn conditions(&self) -> Vec<String> {
+        match &self.config.eval.conditions {
+            Some(c) => c.clone(),
+            None => self.config.task.conditions().iter().map(|s| s.to_string()).collect(),
+        }
+    }
+
+    pub fn workers(&self) -> usize {
+        self.config.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
+    }
+
+    pub fn checkpoint_every(&self) -> u64 {
+        self.config.training.checkpoint_every.unwrap_or(self.config.eval.every)
+    }
+
+    pub fn bc_init_steps(&self) -> u64 {
+        self.config.training.bc_init_steps.unwrap_or(self.config.training.gradient_steps / 2)
+    }
+}

@@ -1,0 +1,594 @@
+//! The experiment runner: datasets collected once and shared, the (method, seed) grid trained in
+//! parallel cells (one torch thread each) with periodic evaluation and checkpoints, a final
+//! evaluation from every initial condition, rollouts of the final policies, and the report.
+//!
+//! Re-running the same command resumes: finished cells are skipped, unfinished ones continue
+//! from their last checkpoint. Every results file is written under a temporary name and renamed.
+
+use super::buffers;
+use super::config::{Loaded, Method};
+use super::report::{write_report, ReportExtras};
+use super::results::{CellResult, DiagPoint, EvalPoint, FinalEval, Results};
+use crate::data::collect::{collect, default_policies, episode_seed, CollectSpec};
+use crate::data::{DataKind, Dataset, PolicyShare};
+use crate::env::{Action, Environment, ObsMode, Observation};
+use crate::learn::actor_critic::ActorCritic;
+use crate::learn::{Bc, BcConfig, Cql, CqlConfig, InMemory, NetConfig, Sac, SacConfig};
+use crate::rollout::{write_atomic, Actor, RolloutOptions};
+use anyhow::{anyhow, bail, Context, Result};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use rand_chacha::ChaCha8Rng;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+use tch::{Device, Tensor};
+
+pub struct RunOptions {
+    /// Remove earlier cells and reports first (datasets that match the config are kept: they
+    /// are deterministic, so collecting them again would give the same bytes).
+    pub fresh: bool,
+    pub progress: bool,
+    /// The command line, for summary.md.
+    pub command_line: String,
+}
+
+/// Where a dataset lives: the configured path, or a name in the output folder derived from
+/// everything that determines its contents.
+fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
+    let c = &loaded.config;
+    let d = if kind == DataKind::Prior { &c.data.prior } else { &c.data.task };
+    if let Some(p) = &d.path {
+        return p.clone();
+    }
+    let key = format!("{:?}|{:?}|{:?}|{}|{}|{:?}|{}", c.task, c.obs, kind, d.transitions, d.seed, d.policies, loaded.episode_len());
+    let tag = if kind == DataKind::Prior { "prior" } else { "task" };
+    out.join("data").join(format!("{tag}-{:012x}.npz", super::config::fnv1a64(key.as_bytes()) & 0xffff_ffff_ffff))
+}
+
+fn obs_name(o: ObsMode) -> &'static str {
+    match o {
+        ObsMode::Pixels => "pixels",
+        ObsMode::State => "state",
+    }
+}
+
+/// Opens the dataset, collecting it first if it does not exist yet.
+fn ensure_dataset(loaded: &Loaded, kind: DataKind, out: &Path, progress: bool) -> Result<Dataset> {
+    let c = &loaded.config;
+    let d = if kind == DataKind::Prior { &c.data.prior } else { &c.data.task };
+    let path = dataset_path(loaded, kind, out);
+    if d.path.is_none() && !path.exists() {
+        let policies = match &d.policies {
+            Some(p) => p.iter().map(|(name, &weight)| PolicyShare { name: name.clone(), weight }).collect(),
+            None => default_policies(c.task, kind),
+        };
+        let spec = CollectSpec {
+            task: c.task,
+            kind,
+            obs: c.obs,
+            transitions: d.transitions,
+            seed: d.seed,
+            policies,
+            episode_len: loaded.episode_len(),
+            workers: c.data.workers.unwrap_or_else(|| loaded.workers()),
+        };
+        let r = collect(&spec, &path, progress)?;
+        eprintln!(
+            "collected {}: {} episodes, {} transitions in {:.0} s ({:.0} transitions/s)",
+            r.path.display(),
+            r.episodes,
+            r.transitions,
+            r.seconds,
+            r.transitions_per_second()
+        );
+    }
+    let ds = Dataset::open(&path)?;
+    let key = if kind == DataKind::Prior { "data.prior" } else { "data.task" };
+    if ds.meta.task != c.task.name() || ds.meta.obs_mode != obs_name(c.obs) {
+        bail!("{}: {key}: a {} {} dataset, the experiment is {} {}", path.display(), ds.meta.task, ds.meta.obs_mode, c.task.name(), obs_name(c.obs));
+    }
+    if ds.meta.episode_len != loaded.episode_len() {
+        bail!("{}: {key}: episodes of {} steps, the experiment uses {}", path.display(), ds.meta.episode_len, loaded.episode_len());
+    }
+    Ok(ds)
+}
+
+/// A learner of any kind, as the runner drives it.
+enum Learner {
+    Ac(ActorCritic),
+    Bc(Bc),
+}
+
+impl Learner {
+    fn step(&mut self, buf: &mut InMemory) -> Result<Vec<(&'static str, f64)>> {
+        Ok(match self {
+            Learner::Ac(l) => {
+                let s = l.train_step(buf)?;
+                let mut v = vec![("q_data", s.q_data), ("bellman", s.bellman), ("policy_loss", s.policy_loss), ("alpha", s.alpha)];
+                if l.settings.cql_alpha.is_some() {
+                    v.push(("cql_term", s.cql));
+                }
+                v
+            }
+            Learner::Bc(l) => {
+                let s = l.train_step(buf)?;
+                vec![("bc_loss", s.loss), ("log_likelihood", s.log_likelihood)]
+            }
+        })
+    }
+    fn act(&self, obs: &Tensor) -> Tensor {
+        match self {
+            Learner::Ac(l) => l.act_deterministic(obs),
+            Learner::Bc(l) => l.act_deterministic(obs),
+        }
+    }
+    fn steps(&self) -> u64 {
+        match self {
+            Learner::Ac(l) => l.step,
+            Learner::Bc(l) => l.step,
+        }
+    }
+    fn save_checkpoint(&self, p: &Path) -> Result<()> {
+        match self {
+            Learner::Ac(l) => l.save_checkpoint(p),
+            Learner::Bc(l) => l.save_checkpoint(p),
+        }
+    }
+    fn load_checkpoint(&mut self, p: &Path) -> Result<()> {
+        match self {
+            Learner::Ac(l) => l.load_checkpoint(p),
+            Learner::Bc(l) => l.load_checkpoint(p),
+        }
+    }
+    fn save_policy(&self, p: &Path) -> Result<()> {
+        match self {
+            Learner::Ac(l) => l.save_policy(p),
+            Learner::Bc(l) => l.save_policy(p),
+        }
+    }
+}
+
+fn net_config(loaded: &Loaded, obs_dim: usize) -> NetConfig {
+    let l = &loaded.config.learner;
+    match loaded.config.obs {
+        ObsMode::Pixels => NetConfig::Pixels { augment: l.augment.unwrap_or(true), crop_pad: 4 },
+        ObsMode::State => {
+            let mut n = NetConfig::state(obs_dim as i64);
+            if let (NetConfig::State { hidden, .. }, Some(h)) = (&mut n, &l.hidden) {
+                *hidden = h.clone();
+            }
+            n
+        }
+    }
+}
+
+/// Builds the learner of one phase of a method.
+fn make_learner(loaded: &Loaded, method: Method, phase: usize, seed: u64, obs_dim: usize) -> Result<Learner> {
+    let l = &loaded.config.learner;
+    let net = net_config(loaded, obs_dim);
+    let device = loaded.config.device;
+    let bc = |seed: u64| -> Result<Learner> {
+        let mut c = BcConfig { net: net.clone(), device, seed, ..BcConfig::default() };
+        if let Some(v) = l.batch_size {
+            c.batch_size = v;
+        }
+        if let Some(v) = l.policy_lr {
+            c.policy_lr = v;
+        }
+        if let Some(v) = l.bc_entropy_weight {
+            c.entropy_weight = v;
+        }
+        Ok(Learner::Bc(Bc::new(&c)?))
+    };
+    macro_rules! ac_overrides {
+        ($c:expr) => {{
+            if let Some(v) = l.batch_size {
+                $c.batch_size = v;
+            }
+            if let Some(v) = l.discount {
+                $c.discount = v;
+            }
+            if let Some(v) = l.tau {
+                $c.tau = v;
+            }
+            if let Some(v) = l.q_lr {
+                $c.q_lr = v;
+            }
+            if let Some(v) = l.policy_lr {
+                $c.policy_lr = v;
+            }
+            if l.target_entropy.is_some() {
+                $c.target_entropy = l.target_entropy;
+            }
+        }};
+    }
+    match (method, phase) {
+        (Method::BcAll | Method::BcOracle, _) | (Method::BcInit, 0) => bc(seed),
+        (Method::Sac, _) => {
+            let mut c = SacConfig { net, device, seed, ..SacConfig::default() };
+            ac_overrides!(c);
+            Ok(Learner::Ac(Sac::new(&c)?.0))
+        }
+        (Method::Cog | Method::NoPrior | Method::BcInit, _) => {
+            let mut c = CqlConfig { net, device, seed, ..CqlConfig::default() };
+            ac_overrides!(c);
+            if let Some(v) = l.cql_alpha {
+                c.cql_alpha = v;
+            }
+            if let Some(v) = l.bc_warmstart_steps {
+                c.bc_warmstart_steps = v;
+            }
+            if method == Method::BcInit {
+                // The policy is already behaviour-cloned on the prior data.
+                c.bc_warmstart_steps = 0;
+            }
+            Ok(Learner::Ac(Cql::new(&c)?.0))
+        }
+    }
+}
+
+fn obs_tensor(obs: &Observation, device: Device) -> Tensor {
+    if obs.image.is_empty() {
+        Tensor::from_slice(&obs.state).view([1, obs.state.len() as i64]).to_device(device)
+    } else {
+        Tensor::from_slice(&obs.image).view([1, 48, 48, 3]).to_device(device)
+    }
+}
+
+fn tensor_action(t: &Tensor) -> Result<Action> {
+    let v = Vec::<f32>::try_from(&t.to_device(Device::Cpu).to_kind(tch::Kind::Float).view([-1]))?;
+    <[f32; 8]>::try_from(v.as_slice()).map_err(|_| anyhow!("the policy gave {} action dimensions, not 8", v.len()))
+}
+
+/// Runs `episodes` episodes from `condition` and counts those solved at their last step.
+pub fn evaluate(env: &mut Environment, act: &mut dyn FnMut(&Observation) -> Result<Action>, condition: &str, episodes: usize, seed: u64) -> Result<usize> {
+    let mut successes = 0;
+    for k in 0..episodes {
+        let mut obs = env.reset(condition, episode_seed(seed, k as u64))?;
+        let mut last = false;
+        for _ in 0..env.episode_len() {
+            let a = act(&obs)?;
+            let s = env.step(&a)?;
+            last = s.success;
+            obs = s.observation;
+        }
+        successes += last as usize;
+    }
+    Ok(successes)
+}
+
+/// A saved policy (`policy.pt`) as a rollout actor and evaluation policy.
+pub struct LearnedActor(pub crate::learn::Policy);
+
+impl Actor for LearnedActor {
+    fn reset(&mut self, _: &Environment, _: &mut ChaCha8Rng) -> Result<()> {
+        Ok(())
+    }
+    fn act(&mut self, _: &Environment, obs: &Observation, _: &mut ChaCha8Rng) -> Result<Action> {
+        act_policy(&mut self.0, obs)
+    }
+}
+
+/// The deterministic action (tanh of the mean) of a loaded policy.
+pub fn act_policy(p: &mut crate::learn::Policy, obs: &Observation) -> Result<Action> {
+    if obs.image.is_empty() {
+        p.act(crate::learn::Obs::State(&obs.state), true)
+    } else {
+        p.act(crate::learn::Obs::Pixels(&obs.image), true)
+    }
+}
+
+/// What a cell's folder holds between runs.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Progress {
+    config_hash: String,
+    /// 0, or 1 for the CQL phase of bc_init.
+    phase: usize,
+    /// Learner step of the checkpoint this progress belongs to.
+    checkpoint_step: u64,
+    result: CellResult,
+}
+
+struct Cell {
+    method: Method,
+    seed: u64,
+    dir: PathBuf,
+}
+
+impl Cell {
+    fn name(&self) -> String {
+        format!("{}-s{}", self.method.name(), self.seed)
+    }
+    fn result_path(&self) -> PathBuf {
+        self.dir.join("result.json")
+    }
+    fn finished(&self, hash: &str) -> Result<Option<CellResult>> {
+        let p = self.result_path();
+        if !p.exists() {
+            return Ok(None);
+        }
+        let pr: Progress = serde_json::from_slice(&std::fs::read(&p)?).with_context(|| format!("{}: unreadable", p.display()))?;
+        if pr.config_hash != hash {
+            bail!("{}: from a different config (hash {} vs {hash}); run with --fresh or change `output`", p.display(), pr.config_hash);
+        }
+        Ok(Some(pr.result))
+    }
+}
+
+/// Kill switch for the resume test: exit abruptly after this many checkpoints in this process.
+fn kill_after() -> Option<usize> {
+    std::env::var("COG_TEST_KILL_AFTER_CHECKPOINTS").ok().and_then(|v| v.parse().ok())
+}
+static CHECKPOINTS: AtomicUsize = AtomicUsize::new(0);
+
+struct Shared<'a> {
+    loaded: &'a Loaded,
+    prior: &'a Dataset,
+    task: &'a Dataset,
+    conditions: Vec<String>,
+    bars: &'a MultiProgress,
+    show: bool,
+}
+
+fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
+    let loaded = sh.loaded;
+    let cfg = &loaded.config;
+    std::fs::create_dir_all(&cell.dir)?;
+    let progress_path = cell.dir.join("progress.json");
+    let obs_dim = sh.task.meta.state_dim();
+    let (mut buf_a, mut buf_b) = buffers::for_method(cell.method, sh.prior, sh.task)?;
+    let phases: Vec<u64> = if cell.method == Method::BcInit {
+        vec![loaded.bc_init_steps(), cfg.training.gradient_steps]
+    } else {
+        vec![cfg.training.gradient_steps]
+    };
+    let total: u64 = phases.iter().sum();
+    let mut result = CellResult {
+        method: cell.method.name().into(),
+        seed: cell.seed,
+        steps: 0,
+        wall_seconds: 0.0,
+        curve: vec![],
+        diagnostics: vec![],
+        final_eval: BTreeMap::new(),
+    };
+    let mut phase = 0usize;
+    let mut learner = make_learner(loaded, cell.method, 0, cell.seed, obs_dim)?;
+    // Resume from the last checkpoint, if its progress record agrees with it.
+    if progress_path.exists() {
+        let pr: Progress = serde_json::from_slice(&std::fs::read(&progress_path)?).with_context(|| format!("{}: unreadable", progress_path.display()))?;
+        if pr.config_hash != loaded.hash {
+            bail!("{}: from a different config; run with --fresh or change `output`", progress_path.display());
+        }
+        let ck = cell.dir.join(format!("phase{}.ckpt", pr.phase));
+        learner = make_learner(loaded, cell.method, pr.phase, cell.seed, obs_dim)?;
+        if ck.exists() && learner.load_checkpoint(&ck).is_ok() && learner.steps() == pr.checkpoint_step {
+            phase = pr.phase;
+            result = pr.result;
+        } else {
+            sh.bars.println(format!("{}: checkpoint and progress disagree; starting the cell again", cell.name()))?;
+            phase = 0;
+            learner = make_learner(loaded, cell.method, 0, cell.seed, obs_dim)?;
+        }
+    }
+    let bar = if sh.show { sh.bars.add(ProgressBar::new(total)) } else { ProgressBar::hidden() };
+    bar.set_style(ProgressStyle::with_template("  {prefix:<14} [{bar:24}] {pos:>7}/{len} {per_sec:>10} eta {eta:<5} {msg}").unwrap().progress_chars("=> "));
+    bar.set_prefix(cell.name());
+    bar.set_position(result.steps);
+    let mut env = Environment::new(cfg.task, cfg.obs)?;
+    env.set_episode_len(loaded.episode_len());
+    let device = cfg.device.resolve()?;
+    let mut started = Instant::now();
+    let ck_every = loaded.checkpoint_every();
+    let mut sums: BTreeMap<&'static str, (f64, u64)> = BTreeMap::new();
+    while phase < phases.len() {
+        if phase == 1 && learner.steps() == 0 && matches!(learner, Learner::Bc(_)) {
+            unreachable!("phase 1 is never behaviour cloning");
+        }
+        let buf = if phase == 0 { &mut buf_a } else { buf_b.as_mut().unwrap() };
+        while learner.steps() < phases[phase] {
+            for (k, v) in learner.step(buf)? {
+                let e = sums.entry(k).or_insert((0.0, 0));
+                e.0 += v;
+                e.1 += 1;
+            }
+            result.steps += 1;
+            bar.inc(1);
+            let s = result.steps;
+            if s % cfg.eval.every == 0 || s == total {
+                let values = std::mem::take(&mut sums).into_iter().map(|(k, (a, n))| (k.to_string(), a / n.max(1) as f64)).collect();
+                result.diagnostics.push(DiagPoint { step: s, values });
+                let mut success = BTreeMap::new();
+                for (ci, c) in sh.conditions.iter().enumerate() {
+                    let mut act = |o: &Observation| tensor_action(&learner.act(&obs_tensor(o, device)));
+                    let seed = episode_seed(cell.seed ^ 0x5eed_0000, s * 16 + ci as u64);
+                    let k = evaluate(&mut env, &mut act, c, cfg.eval.episodes, seed)?;
+                    success.insert(c.clone(), k as f64 / cfg.eval.episodes as f64);
+                }
+                let msg: Vec<String> = success.iter().map(|(c, r)| format!("{}={r:.2}", short(c))).collect();
+                bar.set_message(msg.join(" "));
+                result.curve.push(EvalPoint { step: s, success, episodes: cfg.eval.episodes });
+            }
+            if s % ck_every == 0 && s < total {
+                result.wall_seconds += started.elapsed().as_secs_f64();
+                started = Instant::now();
+                learner.save_checkpoint(&cell.dir.join(format!("phase{phase}.ckpt")))?;
+                let pr = Progress { config_hash: loaded.hash.clone(), phase, checkpoint_step: learner.steps(), result: result.clone() };
+                write_atomic(&progress_path, &serde_json::to_vec(&pr)?)?;
+                let n = CHECKPOINTS.fetch_add(1, Ordering::SeqCst) + 1;
+                if kill_after().is_some_and(|k| n >= k) {
+                    eprintln!("COG_TEST_KILL_AFTER_CHECKPOINTS: exiting after {n} checkpoints");
+                    std::process::exit(137);
+                }
+            }
+        }
+        if phase + 1 < phases.len() {
+            // bc_init: the behaviour-cloned policy becomes the CQL learner's initial policy.
+            let bc_policy = cell.dir.join("bc_policy.pt");
+            learner.save_policy(&bc_policy)?;
+            let mut next = make_learner(loaded, cell.method, phase + 1, cell.seed, obs_dim)?;
+            if let Learner::Ac(l) = &mut next {
+                l.init_policy_from(&bc_policy)?;
+            }
+            learner = next;
+        }
+        phase += 1;
+    }
+    bar.set_message("final evaluation");
+    let policy_path = cell.dir.join("policy.pt");
+    learner.save_policy(&policy_path)?;
+    for (ci, c) in sh.conditions.iter().enumerate() {
+        let mut act = |o: &Observation| tensor_action(&learner.act(&obs_tensor(o, device)));
+        let seed = episode_seed(1_000_003 + cell.seed, ci as u64);
+        let k = evaluate(&mut env, &mut act, c, cfg.eval.final_trials, seed)?;
+        result.final_eval.insert(c.clone(), FinalEval { trials: cfg.eval.final_trials, successes: k });
+    }
+    result.wall_seconds += started.elapsed().as_secs_f64();
+    let pr = Progress { config_hash: loaded.hash.clone(), phase, checkpoint_step: learner.steps(), result: result.clone() };
+    write_atomic(&cell.result_path(), &serde_json::to_vec_pretty(&pr)?)?;
+    let fin: Vec<String> = result.final_eval.iter().map(|(c, f)| format!("{}={:.2}", short(c), f.rate())).collect();
+    bar.finish_with_message(format!("done: {}", fin.join(" ")));
+    Ok(result)
+}
+
+fn short(c: &str) -> String {
+    c.split('_').map(|w| &w[..w.len().min(4)]).collect::<Vec<_>>().join("_")
+}
+
+fn code_version() -> String {
+    let git = std::process::Command::new("git")
+        .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    match git {
+        Some(g) => format!("cog {} ({g})", env!("CARGO_PKG_VERSION")),
+        None => format!("cog {}", env!("CARGO_PKG_VERSION")),
+    }
+}
+
+/// Runs (or resumes) an experiment; returns the output folder.
+pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
+    let cfg = &loaded.config;
+    let out = loaded.output_dir();
+    if opts.fresh {
+        for sub in ["cells", "rollouts", "diagnostics"] {
+            let p = out.join(sub);
+            if p.exists() {
+                std::fs::remove_dir_all(&p).with_context(|| format!("{}: cannot remove", p.display()))?;
+            }
+        }
+    }
+    std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    write_atomic(&out.join("config.toml"), loaded.text.as_bytes())?;
+    let start = Instant::now();
+    crate::device::set_torch_threads(1);
+    let prior = ensure_dataset(loaded, DataKind::Prior, &out, opts.progress)?;
+    let task = ensure_dataset(loaded, DataKind::Task, &out, opts.progress)?;
+    let conditions = loaded.conditions();
+    let cells: Vec<Cell> = cfg
+        .methods
+        .iter()
+        .flat_map(|&m| cfg.seeds.iter().map(move |&s| (m, s)))
+        .map(|(method, seed)| Cell { method, seed, dir: out.join("cells").join(format!("{}-s{seed}", method.name())) })
+        .collect();
+    let bars = MultiProgress::new();
+    if !opts.progress {
+        bars.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let overall = bars.add(ProgressBar::new(cells.len() as u64));
+    overall.set_style(ProgressStyle::with_template("{prefix} [{bar:24}] {pos}/{len} cells  elapsed {elapsed}  eta {eta}").unwrap().progress_chars("=> "));
+    overall.set_prefix(format!("{} ({} {}, {} workers)", cfg.name, cfg.task.name(), obs_name(cfg.obs), loaded.workers()));
+    let mut done: BTreeMap<String, CellResult> = BTreeMap::new();
+    let mut todo = Vec::new();
+    for c in &cells {
+        match c.finished(&loaded.hash)? {
+            Some(r) => {
+                overall.inc(1);
+                done.insert(c.name(), r);
+            }
+            None => todo.push(c),
+        }
+    }
+    if !done.is_empty() {
+        bars.println(format!("{} of {} cells already finished; skipping them", done.len(), cells.len()))?;
+    }
+    let sh = Shared { loaded, prior: &prior, task: &task, conditions: conditions.clone(), bars: &bars, show: opts.progress };
+    let next = AtomicUsize::new(0);
+    let finished = Mutex::new(Vec::new());
+    let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    std::thread::scope(|s| {
+        for _ in 0..loaded.workers().min(todo.len().max(1)) {
+            s.spawn(|| {
+                crate::learn::flush_denormals();
+                loop {
+                    if failure.lock().unwrap().is_some() {
+                        break;
+                    }
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(cell) = todo.get(i) else { break };
+                    match run_cell(&sh, cell) {
+                        Ok(r) => {
+                            finished.lock().unwrap().push((cell.name(), r));
+                            overall.inc(1);
+                        }
+                        Err(e) => {
+                            *failure.lock().unwrap() = Some(e.context(format!("cell {}", cell.name())));
+                            break;
+                        }
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = failure.into_inner().unwrap() {
+        return Err(e);
+    }
+    done.extend(finished.into_inner().unwrap());
+    overall.finish();
+    // Rollouts of each method's final policy (first seed), from every condition.
+    let mut rollouts = Vec::new();
+    if cfg.eval.rollouts > 0 {
+        let mut env = Environment::new(cfg.task, ObsMode::State)?;
+        if cfg.obs == ObsMode::Pixels {
+            env = Environment::new(cfg.task, ObsMode::Pixels)?;
+        }
+        env.set_episode_len(loaded.episode_len());
+        for &m in &cfg.methods {
+            let policy = out.join("cells").join(format!("{}-s{}", m.name(), cfg.seeds[0])).join("policy.pt");
+            for c in &conditions {
+                let dir = out.join("rollouts").join(m.name()).join(c);
+                if !dir.join("episodes.csv").exists() {
+                    let mut actor = LearnedActor(crate::learn::Policy::load(&policy)?);
+                    let o = RolloutOptions { condition: c.clone(), episodes: cfg.eval.rollouts, seed: 77, view_size: cfg.eval.rollout_size, frames: true };
+                    crate::rollout::record(&mut env, &mut actor, &o, &dir)?;
+                }
+                rollouts.push((m.name().to_string(), c.clone(), PathBuf::from("rollouts").join(m.name()).join(c).join("episode_000/contact_sheet.png")));
+            }
+        }
+    }
+    let results = Results {
+        name: cfg.name.clone(),
+        task: cfg.task.name().into(),
+        obs: obs_name(cfg.obs).into(),
+        methods: cfg.methods.iter().map(|m| m.name().to_string()).collect(),
+        seeds: cfg.seeds.clone(),
+        conditions,
+        config_hash: loaded.hash.clone(),
+        code_version: code_version(),
+        machine: crate::bench::machine_description(),
+        wall_seconds: done.values().map(|c| c.wall_seconds).sum::<f64>().max(start.elapsed().as_secs_f64()),
+        cells: cells.iter().filter_map(|c| done.get(&c.name()).cloned()).collect(),
+    };
+    let extras = ReportExtras {
+        config_path: loaded.path.clone(),
+        config_text: loaded.text.clone(),
+        command_line: opts.command_line.clone(),
+        rollouts,
+    };
+    write_report(&results, &out, &extras)?;
+    Ok(out)
+}
