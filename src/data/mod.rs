@@ -21,6 +21,7 @@
 
 pub mod collect;
 pub mod npz;
+pub mod sampler;
 
 use crate::env::{Observation, ACTION_DIM, IMAGE_SIZE, ROBOT_STATE_DIM};
 use anyhow::{bail, Context, Result};
@@ -227,6 +228,8 @@ pub struct Dataset {
     pub episode_success: Vec<u8>,
     /// `state` datasets: all observations, row-major `[n_obs, D]`.
     pub states: Vec<f32>,
+    /// Where the observations are in the file (pixel datasets read them on demand).
+    obs_array: npz::Array,
 }
 
 impl std::fmt::Debug for Dataset {
@@ -270,6 +273,7 @@ impl Dataset {
             r.expect(k, Dtype::U8, &[Some(e)])?;
         }
         let states = if meta.pixels() { Vec::new() } else { r.read_f32("observations")? };
+        let obs_array = r.array("observations")?.clone();
         let d = Dataset {
             robot_states: r.read_f32("robot_states")?,
             actions: r.read_f32("actions")?,
@@ -282,6 +286,7 @@ impl Dataset {
             episode_condition: r.read_all_bytes("episode_condition")?,
             episode_success: r.read_all_bytes("episode_success")?,
             states,
+            obs_array,
             meta,
             reader: r,
         };
@@ -323,8 +328,7 @@ impl Dataset {
 
     /// Reads one pixel observation (48·48·3 bytes) into `out`.
     pub fn read_image(&self, obs_row: usize, out: &mut [u8]) -> Result<()> {
-        let a = self.reader.array("observations")?.clone();
-        self.reader.read_rows(&a, obs_row, out)
+        self.reader.read_rows(&self.obs_array, obs_row, out)
     }
 
     /// One state observation.

@@ -3,8 +3,9 @@
 //! the original COG did, and the oracle's hand-picked successful trajectories.
 
 use super::config::Method;
+use crate::data::sampler::DatasetSampler;
 use crate::data::Dataset;
-use crate::learn::InMemory;
+use crate::learn::{InMemory, Sampler};
 use anyhow::{bail, Result};
 
 /// Which transitions of a dataset go into a buffer, and with which reward.
@@ -26,12 +27,8 @@ pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: b
     let mut next = vec![0u8; 48 * 48 * 3];
     let mut n = 0;
     for e in 0..m.episodes {
-        let rewards = &ds.rewards[e * t..(e + 1) * t];
-        if take.successful_only {
-            let ok = if task_data { rewards.iter().any(|&r| r > 0.0) } else { ds.episode_success[e] != 0 };
-            if !ok {
-                continue;
-            }
+        if take.successful_only && !episode_succeeded(ds, e, t, task_data) {
+            continue;
         }
         for i in e * t..(e + 1) * t {
             let (o, o2) = (ds.obs_index[i] as usize, ds.next_obs_index[i] as usize);
@@ -50,41 +47,53 @@ pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: b
     Ok(n)
 }
 
-/// The buffers a method trains on: (first phase, second phase). Only bc_init has two phases
-/// (BC on the prior data, then CQL on the task data).
-pub fn for_method(method: Method, prior: &Dataset, task: &Dataset) -> Result<(InMemory, Option<InMemory>)> {
+/// The samplers a method trains on: (first phase, second phase). Only bc_init has two phases
+/// (BC on the prior data, then CQL on the task data). State datasets are copied into memory;
+/// pixel datasets are read from their files batch by batch.
+pub fn for_method<'a>(method: Method, prior: &'a Dataset, task: &'a Dataset) -> Result<(Box<dyn Sampler + 'a>, Option<Box<dyn Sampler + 'a>>)> {
     if prior.meta.obs_mode != task.meta.obs_mode || prior.meta.state_dim() != task.meta.state_dim() {
         bail!("the prior and task datasets have different observations ({} vs {})", prior.path().display(), task.path().display());
     }
     let keep = Take { zero_rewards: false, successful_only: false };
     let zeroed = Take { zero_rewards: true, successful_only: false };
-    let mut a = None;
-    let mut b = None;
-    match method {
-        Method::Cog | Method::Sac => {
-            append(&mut a, prior, zeroed, false)?;
-            append(&mut a, task, keep, true)?;
+    let good = Take { zero_rewards: false, successful_only: true };
+    // (dataset, is task data, how) for each phase.
+    let (a, b): (Vec<(&Dataset, bool, Take)>, Vec<(&Dataset, bool, Take)>) = match method {
+        Method::Cog | Method::Sac => (vec![(prior, false, zeroed), (task, true, keep)], vec![]),
+        Method::NoPrior => (vec![(task, true, keep)], vec![]),
+        Method::BcInit => (vec![(prior, false, zeroed)], vec![(task, true, keep)]),
+        Method::BcAll => (vec![(prior, false, keep), (task, true, keep)], vec![]),
+        Method::BcOracle => (vec![(prior, false, good), (task, true, good)], vec![]),
+    };
+    let build = |parts: &[(&'a Dataset, bool, Take)]| -> Result<Box<dyn Sampler + 'a>> {
+        if task.meta.pixels() {
+            let mut s = DatasetSampler::new();
+            for &(ds, task_data, take) in parts {
+                let t = ds.meta.episode_len;
+                s.add(ds, take.zero_rewards, |e| !take.successful_only || episode_succeeded(ds, e, t, task_data))?;
+            }
+            Ok(Box::new(s))
+        } else {
+            let mut buf = None;
+            for &(ds, task_data, take) in parts {
+                append(&mut buf, ds, take, task_data)?;
+            }
+            Ok(Box::new(buf.expect("at least one dataset per phase")))
         }
-        Method::NoPrior => {
-            append(&mut a, task, keep, true)?;
-        }
-        Method::BcInit => {
-            append(&mut a, prior, zeroed, false)?;
-            append(&mut b, task, keep, true)?;
-        }
-        Method::BcAll => {
-            append(&mut a, prior, keep, false)?;
-            append(&mut a, task, keep, true)?;
-        }
-        Method::BcOracle => {
-            let good = Take { zero_rewards: false, successful_only: true };
-            append(&mut a, prior, good, false)?;
-            append(&mut a, task, good, true)?;
-        }
-    }
-    let a = a.unwrap();
-    if crate::learn::Sampler::len(&a) == 0 {
+    };
+    let first = build(&a)?;
+    if first.len() == 0 {
         bail!("{}: no transitions to train on (no successful episodes for bc_oracle?)", method.name());
     }
-    Ok((a, b))
+    let second = if b.is_empty() { None } else { Some(build(&b)?) };
+    Ok((first, second))
+}
+
+/// Task data: the episode earned a reward; prior data: its scripted skill reached its goal.
+fn episode_succeeded(ds: &Dataset, e: usize, t: usize, task_data: bool) -> bool {
+    if task_data {
+        ds.rewards[e * t..(e + 1) * t].iter().any(|&r| r > 0.0)
+    } else {
+        ds.episode_success[e] != 0
+    }
 }

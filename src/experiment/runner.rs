@@ -13,7 +13,7 @@ use crate::data::collect::{collect, default_policies, episode_seed, CollectSpec}
 use crate::data::{DataKind, Dataset, PolicyShare};
 use crate::env::{Action, Environment, ObsMode, Observation};
 use crate::learn::actor_critic::ActorCritic;
-use crate::learn::{Bc, BcConfig, Cql, CqlConfig, InMemory, NetConfig, Sac, SacConfig};
+use crate::learn::{Bc, BcConfig, Cql, CqlConfig, NetConfig, Sac, SacConfig, Sampler};
 use crate::rollout::{write_atomic, Actor, RolloutOptions};
 use anyhow::{anyhow, bail, Context, Result};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
@@ -26,8 +26,9 @@ use std::time::Instant;
 use tch::{Device, Tensor};
 
 pub struct RunOptions {
-    /// Remove earlier cells and reports first (datasets that match the config are kept: they
-    /// are deterministic, so collecting them again would give the same bytes).
+    /// Remove everything in the output folder but its datasets first (datasets are named by
+    /// what determines their contents and are deterministic: collecting again gives the same
+    /// bytes).
     pub fresh: bool,
     pub progress: bool,
     /// The command line, for summary.md.
@@ -102,7 +103,7 @@ enum Learner {
 }
 
 impl Learner {
-    fn step(&mut self, buf: &mut InMemory) -> Result<Vec<(&'static str, f64)>> {
+    fn step(&mut self, buf: &mut dyn Sampler) -> Result<Vec<(&'static str, f64)>> {
         Ok(match self {
             Learner::Ac(l) => {
                 let s = l.train_step(buf)?;
@@ -367,8 +368,9 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
         if ck.exists() && learner.load_checkpoint(&ck).is_ok() && learner.steps() == pr.checkpoint_step {
             phase = pr.phase;
             result = pr.result;
+            say(sh.bars, sh.show, &format!("{}: resuming from its checkpoint at step {}", cell.name(), result.steps));
         } else {
-            sh.bars.println(format!("{}: checkpoint and progress disagree; starting the cell again", cell.name()))?;
+            say(sh.bars, sh.show, &format!("{}: checkpoint and progress disagree; starting the cell again", cell.name()));
             phase = 0;
             learner = make_learner(loaded, cell.method, 0, cell.seed, obs_dim)?;
         }
@@ -387,7 +389,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
         if phase == 1 && learner.steps() == 0 && matches!(learner, Learner::Bc(_)) {
             unreachable!("phase 1 is never behaviour cloning");
         }
-        let buf = if phase == 0 { &mut buf_a } else { buf_b.as_mut().unwrap() };
+        let buf: &mut dyn Sampler = if phase == 0 { buf_a.as_mut() } else { buf_b.as_mut().unwrap().as_mut() };
         while learner.steps() < phases[phase] {
             for (k, v) in learner.step(buf)? {
                 let e = sums.entry(k).or_insert((0.0, 0));
@@ -453,6 +455,15 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     Ok(result)
 }
 
+/// A line for the user: above the progress bars when they are drawn, else on stderr.
+fn say(bars: &MultiProgress, shown: bool, msg: &str) {
+    if shown {
+        let _ = bars.println(msg);
+    } else {
+        eprintln!("{msg}");
+    }
+}
+
 fn short(c: &str) -> String {
     c.split('_').map(|w| &w[..w.len().min(4)]).collect::<Vec<_>>().join("_")
 }
@@ -474,12 +485,14 @@ fn code_version() -> String {
 pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     let cfg = &loaded.config;
     let out = loaded.output_dir();
-    if opts.fresh {
-        for sub in ["cells", "rollouts", "diagnostics"] {
-            let p = out.join(sub);
-            if p.exists() {
-                std::fs::remove_dir_all(&p).with_context(|| format!("{}: cannot remove", p.display()))?;
+    if opts.fresh && out.is_dir() {
+        for entry in std::fs::read_dir(&out)? {
+            let p = entry?.path();
+            if p.file_name().is_some_and(|n| n == "data") {
+                continue;
             }
+            let r = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
+            r.with_context(|| format!("{}: cannot remove", p.display()))?;
         }
     }
     std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
@@ -514,7 +527,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
         }
     }
     if !done.is_empty() {
-        bars.println(format!("{} of {} cells already finished; skipping them", done.len(), cells.len()))?;
+        say(&bars, opts.progress, &format!("{} of {} cells already finished; skipping them", done.len(), cells.len()));
     }
     let sh = Shared { loaded, prior: &prior, task: &task, conditions: conditions.clone(), bars: &bars, show: opts.progress };
     let next = AtomicUsize::new(0);
@@ -570,6 +583,11 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
             }
         }
     }
+    // Wall time of the experiment: this run plus the earlier runs it resumed.
+    let wall_file = out.join("wall_seconds.txt");
+    let earlier: f64 = std::fs::read_to_string(&wall_file).ok().and_then(|t| t.trim().parse().ok()).unwrap_or(0.0);
+    let total_wall = earlier + start.elapsed().as_secs_f64();
+    write_atomic(&wall_file, format!("{total_wall:.1}\n").as_bytes())?;
     let results = Results {
         name: cfg.name.clone(),
         task: cfg.task.name().into(),
@@ -580,7 +598,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
         config_hash: loaded.hash.clone(),
         code_version: code_version(),
         machine: crate::bench::machine_description(),
-        wall_seconds: done.values().map(|c| c.wall_seconds).sum::<f64>().max(start.elapsed().as_secs_f64()),
+        wall_seconds: total_wall,
         cells: cells.iter().filter_map(|c| done.get(&c.name()).cloned()).collect(),
     };
     let extras = ReportExtras {

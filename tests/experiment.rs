@@ -1,0 +1,267 @@
+//! run-experiment end to end on a tiny config: collection, two methods, two seeds, evaluation,
+//! table, plots and rollouts; resume after a simulated kill; bad configs refused.
+
+use std::path::Path;
+use std::process::Command;
+
+fn tiny_config(out: &Path, methods: &str, extra: &str) -> String {
+    format!(
+        r#"
+name = "tiny"
+task = "pick_place"
+obs = "state"
+methods = [{methods}]
+seeds = [0, 1]
+workers = {workers}
+output = "{out}"
+
+[data.prior]
+transitions = 400
+seed = 3
+
+[data.task]
+transitions = 200
+seed = 4
+
+[training]
+gradient_steps = 60
+checkpoint_every = 20
+
+[eval]
+every = 20
+episodes = 1
+final_trials = 2
+rollouts = 1
+rollout_size = 64
+
+[learner]
+batch_size = 32
+hidden = [32, 32]
+bc_warmstart_steps = 10
+{extra}
+"#,
+        out = out.display(),
+        workers = if extra.contains("workers") { "1" } else { "2" },
+    )
+}
+
+fn run_experiment(args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_run-experiment"));
+    c.args(args);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    let o = c.output().unwrap();
+    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into(), String::from_utf8_lossy(&o.stderr).into())
+}
+
+#[test]
+fn a_tiny_experiment_runs_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let cfg = dir.path().join("tiny.toml");
+    std::fs::write(&cfg, tiny_config(&out, r#""bc_all", "cog""#, "")).unwrap();
+    let (code, stdout, stderr) = run_experiment(&[cfg.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("summary.md"), "{stdout}");
+
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(table.contains("BC all") && table.contains("COG"), "{table}");
+    for row in ["object in gripper", "object on the table"] {
+        let line = table.lines().find(|l| l.contains(row)).unwrap_or_else(|| panic!("no row {row}:\n{table}"));
+        let cells: Vec<&str> = line.split('|').map(str::trim).filter(|c| !c.is_empty()).skip(1).collect();
+        assert_eq!(cells.len(), 2, "{line}");
+        for c in cells {
+            let (mean, std) = c.split_once(" (").unwrap_or_else(|| panic!("not 'mean (std)': {c}"));
+            assert!(mean.parse::<f64>().is_ok() && std.trim_end_matches(')').parse::<f64>().is_ok(), "not 'mean (std)': {c}");
+        }
+    }
+    let csv = std::fs::read_to_string(out.join("table.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 2, "{csv}");
+    let results: cog::experiment::results::Results = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results.cells.len(), 4);
+    for c in &results.cells {
+        assert_eq!(c.steps, 60);
+        assert_eq!(c.curve.iter().map(|p| p.step).collect::<Vec<_>>(), vec![20, 40, 60]);
+        assert_eq!(c.final_eval.len(), 2);
+        assert!(c.final_eval.values().all(|f| f.trials == 2));
+    }
+    let curves = image::open(out.join("curves.png")).unwrap();
+    assert!(curves.width() > 300);
+    for m in ["bc_all", "cog"] {
+        for c in ["object_in_gripper", "object_on_table"] {
+            let ep = out.join("rollouts").join(m).join(c).join("episode_000");
+            assert!(ep.join("contact_sheet.png").exists() && ep.join("episode.gif").exists(), "{}", ep.display());
+        }
+    }
+    assert!(out.join("diagnostics/cog-s0.png").exists());
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("table.md") && summary.contains("curves.png"));
+    // The datasets were collected once, into the output folder.
+    assert_eq!(std::fs::read_dir(out.join("data")).unwrap().count(), 2);
+
+    // A second run finds everything finished and redoes nothing.
+    let before = std::fs::metadata(out.join("cells/cog-s1/result.json")).unwrap().modified().unwrap();
+    let (code, _, stderr) = run_experiment(&[cfg.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(std::fs::metadata(out.join("cells/cog-s1/result.json")).unwrap().modified().unwrap(), before);
+
+    // cog eval on a saved policy uses the same evaluation.
+    let policy = out.join("cells/cog-s0/policy.pt");
+    let o = Command::new(env!("CARGO_BIN_EXE_cog"))
+        .args(["eval", "--checkpoint", policy.to_str().unwrap(), "--task", "pick_place", "--condition", "object_on_table", "--trials", "2"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && text.contains("success rate") && text.contains("/2 trials"), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(env!("CARGO_BIN_EXE_cog"))
+        .args(["eval", "--checkpoint", policy.to_str().unwrap(), "--task", "pick_place", "--condition", "in_tray"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("object_in_gripper, object_on_table"));
+}
+
+#[test]
+fn a_killed_run_resumes_without_redoing_finished_cells() {
+    let dir = tempfile::tempdir().unwrap();
+    let (killed, clean) = (dir.path().join("killed"), dir.path().join("clean"));
+    let cfg_k = dir.path().join("k.toml");
+    let cfg_c = dir.path().join("c.toml");
+    // One worker: cells run in order; bc_all-s0 checkpoints at steps 20 and 40 and finishes, then
+    // bc_all-s1 is killed right after its checkpoint at step 40.
+    std::fs::write(&cfg_k, tiny_config(&killed, r#""bc_all""#, "# workers=1")).unwrap();
+    std::fs::write(&cfg_c, tiny_config(&clean, r#""bc_all""#, "# workers=1")).unwrap();
+    let (code, _, stderr) = run_experiment(&[cfg_k.to_str().unwrap()], &[("COG_TEST_KILL_AFTER_CHECKPOINTS", "4")]);
+    assert_eq!(code, 137, "{stderr}");
+    let first = killed.join("cells/bc_all-s0/result.json");
+    assert!(first.exists(), "the first cell finished before the kill");
+    assert!(!killed.join("cells/bc_all-s1/result.json").exists());
+    assert!(!killed.join("table.md").exists(), "no report from an unfinished run");
+    let stamp = std::fs::metadata(&first).unwrap().modified().unwrap();
+
+    let (code, _, stderr) = run_experiment(&[cfg_k.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("1 of 2 cells already finished"), "{stderr}");
+    assert_eq!(std::fs::metadata(&first).unwrap().modified().unwrap(), stamp, "the finished cell was not redone");
+
+    // The resumed cell ends exactly where an uninterrupted run does (CPU, same seed).
+    let (code, _, stderr) = run_experiment(&[cfg_c.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    let read = |p: &Path| {
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        (v["result"]["curve"].clone(), v["result"]["diagnostics"].clone(), v["result"]["final_eval"].clone())
+    };
+    assert_eq!(read(&killed.join("cells/bc_all-s1/result.json")), read(&clean.join("cells/bc_all-s1/result.json")));
+}
+
+#[test]
+fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never");
+    let good = tiny_config(&out, r#""cog""#, "");
+    let cases = [
+        (good.replace("[eval]\nevery = 20", "[eval]\nevery = 20\nevry = 3"), "eval.evry", "unknown field"),
+        (good.replace(r#"methods = ["cog"]"#, r#"methods = ["cog", "dqn"]"#), "methods[1]", "unknown variant `dqn`"),
+        (good.replace("final_trials = 2", "final_trials = 2\nconditions = [\"object_in_tray\"]"), "eval.conditions", "valid: object_in_gripper, object_on_table"),
+        (good.replace("gradient_steps = 60", "gradient_steps = \"many\""), "training.gradient_steps", "invalid type"),
+        (good.replace("seed = 3", "seed = 3\npolicies = { teleport = 1.0 }"), "data.prior.policies", "teleport"),
+    ];
+    for (i, (text, key, what)) in cases.iter().enumerate() {
+        let p = dir.path().join(format!("bad{i}.toml"));
+        std::fs::write(&p, text).unwrap();
+        let (code, _, stderr) = run_experiment(&["--check", p.to_str().unwrap()], &[]);
+        assert_eq!(code, 1, "{stderr}");
+        let line = stderr.trim();
+        assert_eq!(line.lines().count(), 1, "{line}");
+        assert!(line.contains(&format!("bad{i}.toml")) && line.contains(key) && line.contains(what), "{line}");
+    }
+    assert!(!out.exists(), "--check writes nothing");
+    let (code, stdout, _) = run_experiment(&["--check"], &[]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("quickstart"), "{stdout}");
+}
+
+#[test]
+fn a_tiny_pixel_experiment_trains_from_the_dataset_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("px");
+    let cfg = dir.path().join("px.toml");
+    let text = tiny_config(&out, r#""cog""#, "")
+        .replace(r#"obs = "state""#, r#"obs = "pixels""#)
+        .replace("seeds = [0, 1]", "seeds = [0]")
+        .replace("gradient_steps = 60", "gradient_steps = 4")
+        .replace("checkpoint_every = 20", "checkpoint_every = 2")
+        .replace("[eval]\nevery = 20", "[eval]\nevery = 2")
+        .replace("final_trials = 2", "final_trials = 1")
+        .replace("rollouts = 1", "rollouts = 0")
+        .replace("batch_size = 32", "batch_size = 8")
+        .replace("hidden = [32, 32]\n", "");
+    std::fs::write(&cfg, text).unwrap();
+    let (code, _, stderr) = run_experiment(&[cfg.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    let results: cog::experiment::results::Results = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results.obs, "pixels");
+    assert_eq!(results.cells[0].steps, 4);
+    assert!(results.cells[0].diagnostics.iter().all(|d| d.values["q_data"].is_finite()));
+}
+
+#[test]
+fn the_dataset_sampler_zeroes_prior_rewards_and_pairs_observations() {
+    use cog::data::collect::{collect, CollectSpec};
+    use cog::data::{DataKind, Dataset, PolicyShare};
+    use cog::learn::Sampler;
+    use rand::SeedableRng;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("task.npz");
+    let spec = CollectSpec {
+        task: cog::env::TaskKind::PickPlace,
+        kind: DataKind::Task,
+        obs: cog::env::ObsMode::Pixels,
+        transitions: 80,
+        seed: 9,
+        policies: vec![PolicyShare { name: "place".into(), weight: 1.0 }],
+        episode_len: 40,
+        workers: 1,
+    };
+    collect(&spec, &path, false).unwrap();
+    let ds = Dataset::open(&path).unwrap();
+    assert!(ds.rewards.iter().any(|&r| r > 0.0));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    for zero in [true, false] {
+        let mut s = cog::data::sampler::DatasetSampler::new();
+        assert_eq!(s.add(&ds, zero, |_| true).unwrap(), 80);
+        let b = s.sample(64, &mut rng, tch::Device::Cpu).unwrap();
+        assert_eq!(b.obs.size(), vec![64, 48, 48, 3]);
+        assert_eq!(b.obs.kind(), tch::Kind::Uint8);
+        let total = b.reward.sum(tch::Kind::Float).double_value(&[]);
+        assert_eq!(total == 0.0, zero, "rewards zeroed exactly when asked (sum {total})");
+        // Every sampled (obs, next_obs) pair is a stored consecutive pair.
+        let obs = Vec::<u8>::try_from(b.obs.view([-1])).unwrap();
+        let next = Vec::<u8>::try_from(b.next_obs.view([-1])).unwrap();
+        let mut img = vec![0u8; 48 * 48 * 3];
+        for k in 0..8 {
+            let o = &obs[k * 6912..(k + 1) * 6912];
+            let i = (0..80).find(|&i| {
+                ds.read_image(ds.obs_index[i] as usize, &mut img).unwrap();
+                img == o
+            });
+            let i = i.expect("sampled observation is in the dataset");
+            ds.read_image(ds.next_obs_index[i] as usize, &mut img).unwrap();
+            assert_eq!(&img[..], &next[k * 6912..(k + 1) * 6912]);
+        }
+    }
+}
+
+#[test]
+fn every_shipped_config_is_valid() {
+    let mut n = 0;
+    for entry in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/configs")).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            cog::experiment::config::Loaded::from_file(&p).unwrap_or_else(|e| panic!("{e:#}"));
+            n += 1;
+        }
+    }
+    assert!(n >= 5, "quickstart, two paper configs, two CPU-scale configs");
+}
