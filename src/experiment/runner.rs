@@ -386,9 +386,6 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     let ck_every = loaded.checkpoint_every();
     let mut sums: BTreeMap<&'static str, (f64, u64)> = BTreeMap::new();
     while phase < phases.len() {
-        if phase == 1 && learner.steps() == 0 && matches!(learner, Learner::Bc(_)) {
-            unreachable!("phase 1 is never behaviour cloning");
-        }
         let buf: &mut dyn Sampler = if phase == 0 { buf_a.as_mut() } else { buf_b.as_mut().unwrap().as_mut() };
         while learner.steps() < phases[phase] {
             for (k, v) in learner.step(buf)? {
@@ -565,10 +562,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     // Rollouts of each method's final policy (first seed), from every condition.
     let mut rollouts = Vec::new();
     if cfg.eval.rollouts > 0 {
-        let mut env = Environment::new(cfg.task, ObsMode::State)?;
-        if cfg.obs == ObsMode::Pixels {
-            env = Environment::new(cfg.task, ObsMode::Pixels)?;
-        }
+        let mut env = Environment::new(cfg.task, cfg.obs)?;
         env.set_episode_len(loaded.episode_len());
         for &m in &cfg.methods {
             let policy = out.join("cells").join(format!("{}-s{}", m.name(), cfg.seeds[0])).join("policy.pt");
