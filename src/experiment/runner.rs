@@ -107,7 +107,10 @@ impl Learner {
         Ok(match self {
             Learner::Ac(l) => {
                 let s = l.train_step(buf)?;
-                let mut v = vec![("q_data", s.q_data), ("bellman", s.bellman), ("policy_loss", s.policy_loss), ("alpha", s.alpha)];
+                let mut v = vec![("q_data", s.q_data), ("bellman", s.bellman), ("policy_loss", s.policy_loss), ("alpha", s.alpha), ("log_pi", s.log_pi)];
+                if let Some(q) = s.q_policy {
+                    v.push(("q_policy", q));
+                }
                 if l.settings.cql_alpha.is_some() {
                     v.push(("cql_term", s.cql));
                 }

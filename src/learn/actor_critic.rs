@@ -54,6 +54,9 @@ pub struct TrainStats {
     pub q_data: f64,
     /// Mean log π(ã|s) of the policy's reparameterised samples.
     pub log_pi: f64,
+    /// Mean min_j Q_j(s, ã) at the policy's samples (`None` during the BC warm start); with
+    /// `q_data` it shows how much lower the learned Q rates the policy's actions than the data's.
+    pub q_policy: Option<f64>,
 }
 
 pub struct ActorCritic {
@@ -204,6 +207,7 @@ impl ActorCritic {
         }
 
         // ---- policy loss (against the pre-update Q, as the original) ----
+        let mut q_policy = None;
         let policy_loss = if bc_phase {
             // BC warm start (Appendix A.3, first 10K steps): α·log π(ã|s) − log π(a_data|s).
             (&alpha * &logp_new - pi_s.log_prob(&batch.action)).mean(Kind::Float)
@@ -211,6 +215,7 @@ impl ActorCritic {
             // SAC policy improvement: α·log π(ã|s) − min_j Q_j(s, ã).
             let a_new = a_new.unsqueeze(0);
             let q_new = self.q1.heads(&op1, &a_new).minimum(&self.q2.heads(&op2, &a_new));
+            q_policy = Some(q_new.mean(Kind::Float).double_value(&[]));
             (&alpha * &logp_new - q_new.squeeze_dim(0)).mean(Kind::Float)
         };
 
@@ -231,6 +236,7 @@ impl ActorCritic {
             alpha_loss: alpha_loss.double_value(&[]),
             q_data: q1_all.get(0).mean(Kind::Float).double_value(&[]),
             log_pi: logp_new.mean(Kind::Float).double_value(&[]),
+            q_policy,
         })
     }
 
