@@ -1,8 +1,8 @@
 //! cog: a reproduction of COG (Singh et al., CoRL 2020), offline reinforcement learning that
 //! connects new skills to past experience, on a simulated WidowX 250 in MuJoCo 2.2.
 //!
-//! Layers, bottom up: [`mujoco`] (the FFI layer, the only `unsafe`), [`env`] (robot, tasks and the
-//! environment loop), [`scripted`] (the data-collecting policies), [`data`] (datasets and their
+//! Layers, bottom up: [`mujoco`] (the FFI layer, the only `unsafe` but for one intrinsic in
+//! `learn::flush_denormals`), [`env`] (robot, tasks and the environment loop), [`scripted`] (the data-collecting policies), [`data`] (datasets and their
 //! collection), [`rollout`] (episodes as image sequences), [`device`] (where tensors live),
 //! [`learn`] (CQL, SAC and BC in tch), [`bench`] (the measured figures the README quotes).
 

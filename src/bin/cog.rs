@@ -391,7 +391,10 @@ fn main() -> ExitCode {
         Command::Eval { checkpoint, task, condition, trials, seed, episode_len, rollouts, rollout_episodes } => {
             eval(&checkpoint, task, &condition, trials, seed, episode_len, rollouts, rollout_episodes)
         }
-        Command::Dataset(DatasetCmd::Info { file }) => Dataset::open(&file).and_then(|d| d.info()).map(|s| print!("{s}")),
+        Command::Dataset(DatasetCmd::Info { file }) => Dataset::open(&file).and_then(|d| d.info()).map(|s| {
+            // A closed pipe (`cog dataset info F | head`) is not an error worth a panic.
+            let _ = std::io::Write::write_all(&mut std::io::stdout().lock(), s.as_bytes());
+        }),
         Command::Rollout { task, condition, policy, episodes, seed, size, no_frames, out } => {
             rollout(task, &condition, &policy, episodes, seed, size, !no_frames, &out)
         }
