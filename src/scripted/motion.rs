@@ -15,6 +15,10 @@ use rand_distr::{Distribution, Normal};
 
 /// Standard deviation of the Gaussian action noise on the six motion dims (N(0, 0.1)).
 pub const NOISE_STD: f64 = 0.1;
+/// Scripted actions are clipped to ±0.9 after the noise, as the original's were: dataset actions
+/// at exactly ±1 sit where tanh saturates, so a tanh-Gaussian policy fitted to them (BC, and the
+/// policy terms of CQL's log-sum-exp) gets unbounded log-densities.
+pub const ACTION_CLIP: f64 = 0.9;
 /// Proportional gain: action = GAIN · error / TRANSLATION_SCALE (then clipped).
 pub const GAIN: f64 = 0.8;
 /// Gain on the orientation error (roll, pitch towards 0, yaw towards the goal's yaw).
@@ -197,7 +201,7 @@ impl Plan {
     }
 }
 
-/// Adds N(0, NOISE_STD) to every dim and clips to [-1, 1]; the gripper and neutral dims are
+/// Adds N(0, NOISE_STD) to every dim and clips to ±ACTION_CLIP; the gripper and neutral dims are
 /// noisy too but kept inside the band of their command (open > 0.5, close < -0.5, neither in
 /// between), so noise never flips the gripper or triggers a neutral move.
 pub fn noisy(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng) -> Action {
@@ -206,11 +210,11 @@ pub fn noisy(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng) -> Action {
     for k in 0..ACTION_DIM {
         let v = cmd[k] + n.sample(rng);
         let v = if k < 6 {
-            v.clamp(-1.0, 1.0)
+            v.clamp(-ACTION_CLIP, ACTION_CLIP)
         } else if cmd[k] > 0.5 {
-            v.clamp(0.6, 1.0)
+            v.clamp(0.6, ACTION_CLIP)
         } else if cmd[k] < -0.5 {
-            v.clamp(-1.0, -0.6)
+            v.clamp(-ACTION_CLIP, -0.6)
         } else {
             v.clamp(-0.4, 0.4)
         };
