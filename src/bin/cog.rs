@@ -358,7 +358,7 @@ fn bench(b: Bench) -> Result<()> {
             println!(
                 "| {} | {} | {:.0} | {:.0} µs/step | {:.0} µs/step |",
                 task.name(),
-                if obs == ObsMode::Pixels { "pixels" } else { "state" },
+                obs.name(),
                 r.steps_per_second,
                 r.physics_us,
                 r.render_us

@@ -215,10 +215,7 @@ pub fn collect(spec: &CollectSpec, out: &Path, show_progress: bool) -> Result<Co
         format_version: FORMAT_VERSION,
         task: spec.task.name().into(),
         kind: spec.kind,
-        obs_mode: match spec.obs {
-            ObsMode::Pixels => "pixels".into(),
-            ObsMode::State => "state".into(),
-        },
+        obs_mode: spec.obs.name().into(),
         seed: spec.seed,
         episode_len: t,
         episodes,

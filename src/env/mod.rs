@@ -50,6 +50,16 @@ pub enum ObsMode {
     State,
 }
 
+impl ObsMode {
+    /// The name configs and dataset metadata use: `pixels` or `state`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ObsMode::Pixels => "pixels",
+            ObsMode::State => "state",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observation {
     /// Robot state, see [`ROBOT_STATE_NAMES`].

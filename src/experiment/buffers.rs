@@ -18,29 +18,24 @@ pub struct Take {
     pub successful_only: bool,
 }
 
-/// Appends the chosen transitions of `ds` to `buf` (created on first use).
+/// Appends the chosen transitions of a state dataset to `buf` (created on first use). Pixel
+/// datasets are not copied into memory: they train through [`DatasetSampler`].
 pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: bool) -> Result<usize> {
     let m = &ds.meta;
-    let b = buf.get_or_insert_with(|| if m.pixels() { InMemory::new_pixels(8) } else { InMemory::new_state(m.state_dim(), 8) });
+    if m.pixels() {
+        bail!("{}: pixel datasets train from the file (DatasetSampler), not from memory", ds.path().display());
+    }
+    let b = buf.get_or_insert_with(|| InMemory::new_state(m.state_dim(), 8));
     let t = m.episode_len;
-    let mut img = vec![0u8; 48 * 48 * 3];
-    let mut next = vec![0u8; 48 * 48 * 3];
     let mut n = 0;
     for e in 0..m.episodes {
         if take.successful_only && !episode_succeeded(ds, e, t, task_data) {
             continue;
         }
         for i in e * t..(e + 1) * t {
-            let (o, o2) = (ds.obs_index[i] as usize, ds.next_obs_index[i] as usize);
             let r = if take.zero_rewards { 0.0 } else { ds.rewards[i] };
-            let a = &ds.actions[i * 8..(i + 1) * 8];
-            if m.pixels() {
-                ds.read_image(o, &mut img)?;
-                ds.read_image(o2, &mut next)?;
-                b.push_pixels(&img, a, r, &next, false)?;
-            } else {
-                b.push_state(ds.state(o), a, r, ds.state(o2), false)?;
-            }
+            let (o, o2) = (ds.obs_index[i] as usize, ds.next_obs_index[i] as usize);
+            b.push_state(ds.state(o), &ds.actions[i * 8..(i + 1) * 8], r, ds.state(o2), false)?;
             n += 1;
         }
     }

@@ -16,7 +16,6 @@ use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -360,25 +359,8 @@ pub fn paper_comparison_markdown(results: &Results) -> String {
 // ------------------------------------------------------------------------------------------------
 // Files
 
-/// Writes `bytes` to `path` atomically: to `NAME.partial` beside it, synced, then renamed.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path.file_name().ok_or_else(|| anyhow!("{} has no file name", path.display()))?;
-    let mut partial_name = name.to_os_string();
-    partial_name.push(".partial");
-    let partial = path.with_file_name(partial_name);
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&partial)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        Ok(())
-    };
-    if let Err(e) = write() {
-        let _ = std::fs::remove_file(&partial);
-        return Err(e).with_context(|| format!("writing {}", partial.display()));
-    }
-    std::fs::rename(&partial, path)
-        .with_context(|| format!("renaming {} to {}", partial.display(), path.display()))
-}
+/// Results files are written under `NAME.partial`, synced, then renamed (one helper for the crate).
+pub use crate::rollout::write_atomic;
 
 fn diagnostics_name(cell: &CellResult) -> String {
     format!("diagnostics/{}-s{}.png", cell.method, cell.seed)

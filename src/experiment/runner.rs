@@ -48,13 +48,6 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
     out.join("data").join(format!("{tag}-{:012x}.npz", super::config::fnv1a64(key.as_bytes()) & 0xffff_ffff_ffff))
 }
 
-fn obs_name(o: ObsMode) -> &'static str {
-    match o {
-        ObsMode::Pixels => "pixels",
-        ObsMode::State => "state",
-    }
-}
-
 /// Opens the dataset, collecting it first if it does not exist yet.
 fn ensure_dataset(loaded: &Loaded, kind: DataKind, out: &Path, progress: bool) -> Result<Dataset> {
     let c = &loaded.config;
@@ -87,8 +80,8 @@ fn ensure_dataset(loaded: &Loaded, kind: DataKind, out: &Path, progress: bool) -
     }
     let ds = Dataset::open(&path)?;
     let key = if kind == DataKind::Prior { "data.prior" } else { "data.task" };
-    if ds.meta.task != c.task.name() || ds.meta.obs_mode != obs_name(c.obs) {
-        bail!("{}: {key}: a {} {} dataset, the experiment is {} {}", path.display(), ds.meta.task, ds.meta.obs_mode, c.task.name(), obs_name(c.obs));
+    if ds.meta.task != c.task.name() || ds.meta.obs_mode != c.obs.name() {
+        bail!("{}: {key}: a {} {} dataset, the experiment is {} {}", path.display(), ds.meta.task, ds.meta.obs_mode, c.task.name(), c.obs.name());
     }
     if ds.meta.episode_len != loaded.episode_len() {
         bail!("{}: {key}: episodes of {} steps, the experiment uses {}", path.display(), ds.meta.episode_len, loaded.episode_len());
@@ -514,7 +507,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     }
     let overall = bars.add(ProgressBar::new(cells.len() as u64));
     overall.set_style(ProgressStyle::with_template("{prefix} [{bar:24}] {pos}/{len} cells  elapsed {elapsed}  eta {eta}").unwrap().progress_chars("=> "));
-    overall.set_prefix(format!("{} ({} {}, {} workers)", cfg.name, cfg.task.name(), obs_name(cfg.obs), loaded.workers()));
+    overall.set_prefix(format!("{} ({} {}, {} workers)", cfg.name, cfg.task.name(), cfg.obs.name(), loaded.workers()));
     let mut done: BTreeMap<String, CellResult> = BTreeMap::new();
     let mut todo = Vec::new();
     for c in &cells {
@@ -588,7 +581,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     let results = Results {
         name: cfg.name.clone(),
         task: cfg.task.name().into(),
-        obs: obs_name(cfg.obs).into(),
+        obs: cfg.obs.name().into(),
         methods: cfg.methods.iter().map(|m| m.name().to_string()).collect(),
         seeds: cfg.seeds.clone(),
         conditions,
