@@ -42,6 +42,7 @@ fn synthetic_episode(e: usize, t: usize, dim: usize) -> EpisodeRecord {
         policy: (e % 2) as u8,
         condition: 1,
         success: e % 3 == 0,
+        script_len: t - e % 3,
     }
 }
 
@@ -73,6 +74,7 @@ fn a_written_dataset_reads_back_identically() {
         }
         assert_eq!(d.episode_starts[e], (e * t) as i64);
         assert_eq!(d.episode_success[e], ep.success as u8);
+        assert_eq!(d.episode_lengths[e], ep.script_len as i64);
         assert_eq!(d.episode_policy[e], ep.policy);
     }
 }
@@ -225,6 +227,35 @@ fn the_default_drawer_prior_never_touches_the_object_in_the_drawer() {
     let opened = d.event("bottom_drawer_opened").unwrap();
     assert!((0..d.len()).any(|i| d.event_value(i, opened) == 1.0), "some prior episodes open the drawer");
     assert!(r.policies.iter().filter(|p| p.episodes > 0).count() >= 5, "the mixture is used");
+}
+
+#[test]
+fn episode_lengths_mark_where_each_script_ended_and_only_idling_follows() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("prior.npz");
+    let spec = CollectSpec {
+        task: TaskKind::PickPlace,
+        kind: DataKind::Prior,
+        obs: ObsMode::State,
+        transitions: 12 * 40,
+        seed: 5,
+        policies: vec![PolicyShare { name: "grasp".into(), weight: 1.0 }],
+        episode_len: 40,
+        workers: 2,
+    };
+    collect(&spec, &path, false).unwrap();
+    let d = Dataset::open(&path).unwrap();
+    let ended = d.episode_lengths.iter().filter(|&&l| (10..40).contains(&l)).count();
+    assert!(ended >= 9, "grasp + lift + neutral return ends inside 40 steps: {:?}", d.episode_lengths);
+    for e in 0..d.meta.episodes {
+        let script = d.episode_range(e, true);
+        // The script's last step may press "neutral"; nothing after it commands the gripper or neutral.
+        for i in script.end..d.episode_range(e, false).end {
+            let a = &d.actions[i * 8..(i + 1) * 8];
+            assert!(a[6].abs() < 0.5 && a[7] < 0.5, "episode {e} step {i}: not idle after its script ended: {a:?}");
+        }
+        assert!(d.actions[script.start * 8..script.end * 8].chunks(8).any(|a| a[7] > 0.5), "episode {e}: its script returns to neutral");
+    }
 }
 
 #[test]

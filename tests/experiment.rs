@@ -64,6 +64,8 @@ fn a_tiny_experiment_runs_end_to_end() {
     let (code, stdout, stderr) = run_experiment(&[cfg.to_str().unwrap()], &[]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("summary.md"), "{stdout}");
+    // Without a terminal the progress bars give way to one log line per evaluation.
+    assert!(stderr.contains("cog-s0 step ") && stderr.contains("steps/s since the last") && stderr.contains("q_data"), "{stderr}");
 
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(table.contains("BC all") && table.contains("COG"), "{table}");
@@ -166,6 +168,7 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
         (good.replace("final_trials = 2", "final_trials = 2\nconditions = [\"object_in_tray\"]"), "eval.conditions", "valid: object_in_gripper, object_on_table"),
         (good.replace("gradient_steps = 60", "gradient_steps = \"many\""), "training.gradient_steps", "invalid type"),
         (good.replace("seed = 3", "seed = 3\npolicies = { teleport = 1.0 }"), "data.prior.policies", "teleport"),
+        (good.replace("seed = 3", "seed = 3\nend_with_script = \"yes\""), "data.prior.end_with_script", "invalid type"),
     ];
     for (i, (text, key, what)) in cases.iter().enumerate() {
         let p = dir.path().join(format!("bad{i}.toml"));
@@ -210,6 +213,7 @@ fn a_tiny_pixel_experiment_trains_from_the_dataset_file() {
 fn the_dataset_sampler_zeroes_prior_rewards_and_pairs_observations() {
     use cog::data::collect::{collect, CollectSpec};
     use cog::data::{DataKind, Dataset, PolicyShare};
+    use rand::SeedableRng;
     use cog::learn::Sampler;
     use rand::SeedableRng;
     let dir = tempfile::tempdir().unwrap();
@@ -230,7 +234,11 @@ fn the_dataset_sampler_zeroes_prior_rewards_and_pairs_observations() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     for zero in [true, false] {
         let mut s = cog::data::sampler::DatasetSampler::new();
-        assert_eq!(s.add(&ds, zero, |_| true).unwrap(), 80);
+        assert_eq!(s.add(&ds, zero, false, |_| true).unwrap(), 80);
+        // Only up to each script's end: the recorded lengths, and fewer than all 80.
+        let scripted: i64 = ds.episode_lengths.iter().sum();
+        assert!(scripted < 80, "the place script ends before its 40 steps: {:?}", ds.episode_lengths);
+        assert_eq!(cog::data::sampler::DatasetSampler::new().add(&ds, zero, true, |_| true).unwrap() as i64, scripted);
         let b = s.sample(64, &mut rng, tch::Device::Cpu).unwrap();
         assert_eq!(b.obs.size(), vec![64, 48, 48, 3]);
         assert_eq!(b.obs.kind(), tch::Kind::Uint8);
@@ -264,4 +272,66 @@ fn every_shipped_config_is_valid() {
         }
     }
     assert!(n >= 5, "quickstart, two paper configs, two CPU-scale configs");
+}
+
+#[test]
+fn prior_episodes_train_only_up_to_where_their_scripts_ended() {
+    use cog::data::collect::{collect, CollectSpec};
+    use cog::data::{DataKind, Dataset, PolicyShare};
+    use rand::SeedableRng;
+    use cog::experiment::{buffers::for_method, config::Method};
+    let dir = tempfile::tempdir().unwrap();
+    let spec = |kind, name: &str, seed| CollectSpec {
+        task: cog::env::TaskKind::PickPlace,
+        kind,
+        obs: cog::env::ObsMode::State,
+        transitions: 4 * 40,
+        seed,
+        policies: vec![PolicyShare { name: name.into(), weight: 1.0 }],
+        episode_len: 40,
+        workers: 1,
+    };
+    let (pp, tp) = (dir.path().join("prior.npz"), dir.path().join("task.npz"));
+    collect(&spec(DataKind::Prior, "grasp", 1), &pp, false).unwrap();
+    collect(&spec(DataKind::Task, "place", 2), &tp, false).unwrap();
+    let (prior, task) = (Dataset::open(&pp).unwrap(), Dataset::open(&tp).unwrap());
+    let scripted = |d: &Dataset| d.episode_lengths.iter().sum::<i64>() as usize;
+    assert!(scripted(&prior) < 160, "grasp scripts end before 40 steps");
+    let len = |m, so| for_method(m, &prior, &task, so, (1.0, 0.0)).unwrap().0.len();
+    assert_eq!(len(Method::Cog, (false, false)), 320);
+    assert_eq!(len(Method::Cog, (true, false)), scripted(&prior) + 160);
+    assert_eq!(len(Method::Cog, (true, true)), scripted(&prior) + scripted(&task));
+    assert_eq!(len(Method::NoPrior, (true, false)), 160);
+    // The original's --use-positive-rew: 0/1 → 4/10, prior rewards zeroed first.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let (mut s, _) = for_method(Method::Cog, &prior, &task, (true, false), (6.0, 4.0)).unwrap();
+    let r = Vec::<f32>::try_from(s.sample(512, &mut rng, tch::Device::Cpu).unwrap().reward).unwrap();
+    assert!(r.iter().all(|&x| x == 4.0 || x == 10.0) && r.contains(&10.0) && r.contains(&4.0), "{r:?}");
+}
+
+#[test]
+fn state_inputs_are_standardised_by_the_training_data_and_the_policy_file_keeps_it() {
+    use cog::learn::nets::{NetConfig, ObsNorm};
+    use cog::learn::{Bc, BcConfig};
+    let rows = [[1.0f32, 5.0, 0.0], [3.0, 5.0, 0.0], [2.0, 5.0, 0.0]];
+    let n = ObsNorm::from_rows(3, rows.iter().map(|r| &r[..]));
+    assert!((n.mean[0] - 2.0).abs() < 1e-6 && (n.mean[1] - 5.0).abs() < 1e-6);
+    assert!((n.std[0] - (2.0f32 / 3.0).sqrt()).abs() < 1e-5);
+    assert_eq!(n.std[1], ObsNorm::STD_FLOOR, "constant dimensions are floored, not divided by 0");
+    // The same weights with and without the standardisation act differently; the saved policy
+    // carries it, so the loaded policy acts as the trained one.
+    let dir = tempfile::tempdir().unwrap();
+    let net = NetConfig::State { obs_dim: 3, hidden: vec![16], norm: Some(n) };
+    let bc = Bc::new(&BcConfig { net, act_dim: 8, ..Default::default() }).unwrap();
+    let path = dir.path().join("p.pt");
+    bc.save_policy(&path).unwrap();
+    let mut p = cog::learn::policy::Policy::load(&path).unwrap();
+    let obs = tch::Tensor::from_slice(&[2.5f32, 5.0, 0.1]).view([1, 3]);
+    let a = Vec::<f32>::try_from(p.act_batch(&obs, true).view([-1])).unwrap();
+    let b = Vec::<f32>::try_from(bc.act_deterministic(&obs).view([-1])).unwrap();
+    assert_eq!(a, b);
+    let raw = NetConfig::State { obs_dim: 3, hidden: vec![16], norm: None };
+    let bc_raw = Bc::new(&BcConfig { net: raw, act_dim: 8, ..Default::default() }).unwrap();
+    let c = Vec::<f32>::try_from(bc_raw.act_deterministic(&obs).view([-1])).unwrap();
+    assert_ne!(a, c, "same seed, same weights: only the standardisation differs");
 }

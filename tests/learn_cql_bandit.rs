@@ -28,7 +28,7 @@ fn q_at(l: &cog::learn::actor_critic::ActorCritic, a: f32) -> f64 {
 #[test]
 fn cql_term_lowers_out_of_data_actions() {
     cog::device::set_torch_threads(1);
-    let net = NetConfig::State { obs_dim: 1, hidden: vec![64, 64] };
+    let net = NetConfig::State { obs_dim: 1, hidden: vec![64, 64], norm: None };
     let mut d = data();
     let mut cql = Cql::new(&CqlConfig { net: net.clone(), act_dim: 1, seed: 5, bc_warmstart_steps: 0, ..Default::default() }).unwrap();
     let mut sac = Sac::new(&SacConfig { net, act_dim: 1, seed: 5, ..Default::default() }).unwrap();

@@ -7,7 +7,7 @@ use learn_support::*;
 
 fn cfg() -> CqlConfig {
     // bc_warmstart_steps 5 so the 12-step runs cross from the BC phase into the Q phase.
-    CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32] }, act_dim: 2, seed: 11, batch_size: 64, bc_warmstart_steps: 5, ..Default::default() }
+    CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None }, act_dim: 2, seed: 11, batch_size: 64, bc_warmstart_steps: 5, ..Default::default() }
 }
 
 fn run(l: &mut Cql, data: &mut InMemory, n: usize) -> Vec<TrainStats> {
@@ -62,7 +62,7 @@ fn bc_checkpoint_resume_is_identical() {
     cog::device::set_torch_threads(1);
     let dir = tempfile::tempdir().unwrap();
     let ck = dir.path().join("bc.ckpt");
-    let c = BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32] }, act_dim: 2, batch_size: 64, entropy_weight: 0.1, ..Default::default() };
+    let c = BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None }, act_dim: 2, batch_size: 64, entropy_weight: 0.1, ..Default::default() };
     let mut d = union(3);
     let mut full = Bc::new(&c).unwrap();
     let straight: Vec<_> = (0..8).map(|_| full.train_step(&mut d).unwrap()).collect();
@@ -83,7 +83,7 @@ fn policy_file_loads_alone_and_bc_init() {
     let dir = tempfile::tempdir().unwrap();
     let pf = dir.path().join("bc.policy");
     let mut d = union(4);
-    let mut bc = Bc::new(&BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32] }, act_dim: 2, batch_size: 64, ..Default::default() }).unwrap();
+    let mut bc = Bc::new(&BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None }, act_dim: 2, batch_size: 64, ..Default::default() }).unwrap();
     for _ in 0..20 {
         bc.train_step(&mut d).unwrap();
     }

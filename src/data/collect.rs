@@ -179,10 +179,15 @@ fn run_episode(
         policy: pi as u8,
         condition: plan.all_conditions.iter().position(|c| *c == condition).unwrap() as u8,
         success: false,
+        script_len: t,
     };
     ep.observations.push(first);
-    for _ in 0..t {
+    for k in 0..t {
         let a = policy.act(env, &mut rng);
+        // The first action chosen after the script's end is the first idle one.
+        if ep.script_len == t && policy.finished() {
+            ep.script_len = k;
+        }
         let step = env.step(&a).with_context(|| format!("episode {e} ({} from {condition})", spec.policies[pi].name))?;
         ep.actions.push(a);
         ep.rewards.push(step.reward);

@@ -15,6 +15,7 @@
 //! | `episode_starts` | int64 | `[e]` | first transition of each episode |
 //! | `episode_policy`, `episode_condition` | uint8 | `[e]` | index into `metadata.policies` / `metadata.conditions` |
 //! | `episode_success` | uint8 | `[e]` | whether the scripted policy reached its own goal |
+//! | `episode_lengths` | int64 | `[e]` | steps until the script ended (its return to neutral included; `T` if it never did); the rest of the episode only holds still |
 //! | `metadata` | uint8 | `[bytes]` | JSON: `json.loads(bytes(np.load(f)["metadata"]))` |
 //!
 //! In Python: `d = np.load("prior.npz"); s, s2 = d["observations"][d["obs_index"]], d["observations"][d["next_obs_index"]]`.
@@ -30,7 +31,8 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 pub const FORMAT: &str = "cog-dataset";
-pub const FORMAT_VERSION: u32 = 1;
+/// 2: `episode_lengths` added.
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Prior data (no rewards used in training) or task data (rewarded).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -97,6 +99,8 @@ pub struct EpisodeRecord {
     pub policy: u8,
     pub condition: u8,
     pub success: bool,
+    /// Steps until the script ended (≤ T); the steps after it only hold still.
+    pub script_len: usize,
 }
 
 /// Streams episodes, in order, into a dataset file.
@@ -104,10 +108,10 @@ pub struct DatasetWriter {
     npz: NpzWriter,
     meta: Metadata,
     written: usize,
-    ix: [usize; 11],
+    ix: [usize; 12],
 }
 
-const ARRAYS: [&str; 11] = [
+const ARRAYS: [&str; 12] = [
     "observations",
     "robot_states",
     "actions",
@@ -119,6 +123,7 @@ const ARRAYS: [&str; 11] = [
     "episode_policy",
     "episode_condition",
     "episode_success",
+    "episode_lengths",
 ];
 
 impl DatasetWriter {
@@ -145,12 +150,13 @@ impl DatasetWriter {
             ArraySpec::new("episode_policy", Dtype::U8, &[e]),
             ArraySpec::new("episode_condition", Dtype::U8, &[e]),
             ArraySpec::new("episode_success", Dtype::U8, &[e]),
+            ArraySpec::new("episode_lengths", Dtype::I64, &[e]),
             ArraySpec::new("metadata", Dtype::U8, &[json.len()]),
         ];
         let mut npz = NpzWriter::create(path, &specs)?;
         let m = npz.index("metadata")?;
         npz.append(m, &json)?;
-        let mut ix = [0usize; 11];
+        let mut ix = [0usize; 12];
         for (i, name) in ARRAYS.iter().enumerate() {
             ix[i] = npz.index(name)?;
         }
@@ -170,7 +176,10 @@ impl DatasetWriter {
         if ep.observations.len() != t + 1 || ep.actions.len() != t || ep.rewards.len() != t || ep.events.len() != t {
             bail!("episode {e} has {} observations and {} actions; expected {} and {t}", ep.observations.len(), ep.actions.len(), t + 1);
         }
-        let [obs, robot, act, rew, evs, oi, noi, starts, pol, cond, succ] = self.ix;
+        if ep.script_len > t {
+            bail!("episode {e}: script length {} is longer than the episode ({t})", ep.script_len);
+        }
+        let [obs, robot, act, rew, evs, oi, noi, starts, pol, cond, succ, lens] = self.ix;
         for o in &ep.observations {
             if self.meta.pixels() {
                 self.npz.append(obs, &o.image)?;
@@ -199,6 +208,7 @@ impl DatasetWriter {
         self.npz.append(pol, &[ep.policy])?;
         self.npz.append(cond, &[ep.condition])?;
         self.npz.append(succ, &[ep.success as u8])?;
+        self.npz.append_i64(lens, &[ep.script_len as i64])?;
         self.written += 1;
         Ok(())
     }
@@ -226,6 +236,8 @@ pub struct Dataset {
     pub episode_policy: Vec<u8>,
     pub episode_condition: Vec<u8>,
     pub episode_success: Vec<u8>,
+    /// Steps until each episode's script ended (≤ `episode_len`).
+    pub episode_lengths: Vec<i64>,
     /// `state` datasets: all observations, row-major `[n_obs, D]`.
     pub states: Vec<f32>,
     /// Where the observations are in the file (pixel datasets read them on demand).
@@ -269,6 +281,7 @@ impl Dataset {
             r.expect(k, Dtype::I64, &[Some(n)])?;
         }
         r.expect("episode_starts", Dtype::I64, &[Some(e)])?;
+        r.expect("episode_lengths", Dtype::I64, &[Some(e)])?;
         for k in ["episode_policy", "episode_condition", "episode_success"] {
             r.expect(k, Dtype::U8, &[Some(e)])?;
         }
@@ -285,6 +298,7 @@ impl Dataset {
             episode_policy: r.read_all_bytes("episode_policy")?,
             episode_condition: r.read_all_bytes("episode_condition")?,
             episode_success: r.read_all_bytes("episode_success")?,
+            episode_lengths: r.read_i64("episode_lengths")?,
             states,
             obs_array,
             meta,
@@ -293,6 +307,9 @@ impl Dataset {
         let bad_index = d.obs_index.iter().chain(&d.next_obs_index).any(|&i| i < 0 || i as usize >= n_obs);
         if bad_index {
             bail!("{shown}: observation indices out of range");
+        }
+        if d.episode_lengths.iter().any(|&l| l < 0 || l as usize > d.meta.episode_len) {
+            bail!("{shown}: episode_lengths: a length outside 0..={}", d.meta.episode_len);
         }
         Ok(d)
     }
@@ -321,6 +338,14 @@ impl Dataset {
         self.events[i * self.meta.event_names.len() + k]
     }
 
+    /// Transitions `[first, last)` of episode `e`: all of it, or (`script_only`) up to where its
+    /// script ended (the paper's scripted trajectories end there).
+    pub fn episode_range(&self, e: usize, script_only: bool) -> std::ops::Range<usize> {
+        let t = self.meta.episode_len;
+        let len = if script_only { self.episode_lengths[e] as usize } else { t };
+        e * t..e * t + len
+    }
+
     /// The episode a transition belongs to.
     pub fn episode_of(&self, i: usize) -> usize {
         i / self.meta.episode_len
@@ -346,6 +371,10 @@ impl Dataset {
         writeln!(s, "{}", self.path().display())?;
         writeln!(s, "  {:.1} MB, {} {} data for task {}, {} observations", bytes as f64 / 1e6, m.kind_name(), m.obs_mode, m.task, m.n_obs())?;
         writeln!(s, "  {} episodes of {} steps = {} transitions, seed {}", m.episodes, m.episode_len, m.transitions, m.seed)?;
+        let lens: Vec<usize> = self.episode_lengths.iter().map(|&l| l as usize).collect();
+        let ended = lens.iter().filter(|&&l| l < m.episode_len).count();
+        let mean_len = lens.iter().sum::<usize>() as f64 / lens.len().max(1) as f64;
+        writeln!(s, "  scripts ended within their episode in {ended} of {} episodes, after {mean_len:.1} steps on average (the rest only holds still)", m.episodes)?;
         let rewarded = self.rewards.iter().filter(|&&r| r > 0.0).count();
         let rewarded_eps = (0..m.episodes)
             .filter(|&e| self.rewards[e * m.episode_len..(e + 1) * m.episode_len].iter().any(|&r| r > 0.0))

@@ -23,22 +23,30 @@ struct Source<'a> {
 pub struct DatasetSampler<'a> {
     sources: Vec<Source<'a>>,
     total: usize,
+    /// Rewards given to the learner are `scale · r + shift` (see [`Self::map_rewards`]).
+    reward_map: (f32, f32),
     obs: Vec<u8>,
     next: Vec<u8>,
 }
 
 impl<'a> DatasetSampler<'a> {
     pub fn new() -> Self {
-        DatasetSampler { sources: Vec::new(), total: 0, obs: Vec::new(), next: Vec::new() }
+        DatasetSampler { sources: Vec::new(), total: 0, reward_map: (1.0, 0.0), obs: Vec::new(), next: Vec::new() }
     }
 
-    /// Adds the transitions of `ds` for which `keep(episode)` holds.
-    pub fn add(&mut self, ds: &'a Dataset, zero_rewards: bool, keep: impl Fn(usize) -> bool) -> Result<usize> {
+    /// Hands the learner `scale · r + shift` instead of `r` (after any zeroing of prior rewards).
+    pub fn map_rewards(&mut self, scale: f32, shift: f32) {
+        self.reward_map = (scale, shift);
+    }
+
+    /// Adds the transitions of `ds` for which `keep(episode)` holds: whole episodes, or
+    /// (`script_only`) each up to where its script ended.
+    pub fn add(&mut self, ds: &'a Dataset, zero_rewards: bool, script_only: bool, keep: impl Fn(usize) -> bool) -> Result<usize> {
         if !ds.meta.pixels() {
             bail!("{}: DatasetSampler reads pixel datasets; state datasets train from memory", ds.path().display());
         }
-        let t = ds.meta.episode_len;
-        let transitions: Vec<u32> = (0..ds.meta.episodes).filter(|&e| keep(e)).flat_map(|e| (e * t) as u32..((e + 1) * t) as u32).collect();
+        let transitions: Vec<u32> =
+            (0..ds.meta.episodes).filter(|&e| keep(e)).flat_map(|e| ds.episode_range(e, script_only).map(|i| i as u32)).collect();
         let n = transitions.len();
         self.total += n;
         self.sources.push(Source { ds, transitions, zero_rewards });
@@ -73,7 +81,8 @@ impl Sampler for DatasetSampler<'_> {
             src.ds.read_image(src.ds.obs_index[i] as usize, &mut self.obs[b * IMG..(b + 1) * IMG])?;
             src.ds.read_image(src.ds.next_obs_index[i] as usize, &mut self.next[b * IMG..(b + 1) * IMG])?;
             act.extend_from_slice(&src.ds.actions[i * 8..(i + 1) * 8]);
-            rew.push(if src.zero_rewards { 0.0 } else { src.ds.rewards[i] });
+            let r = if src.zero_rewards { 0.0 } else { src.ds.rewards[i] };
+            rew.push(self.reward_map.0 * r + self.reward_map.1);
         }
         let b = batch as i64;
         Ok(Batch {

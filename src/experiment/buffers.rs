@@ -16,24 +16,25 @@ pub struct Take {
     /// Keep only episodes that reached their goal: for task data, episodes with a reward; for
     /// prior data, episodes whose scripted skill succeeded.
     pub successful_only: bool,
+    /// Only each episode's steps up to where its script ended (`Dataset::episode_range`).
+    pub script_only: bool,
 }
 
 /// Appends the chosen transitions of a state dataset to `buf` (created on first use). Pixel
 /// datasets are not copied into memory: they train through [`DatasetSampler`].
-pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: bool) -> Result<usize> {
+pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: bool, reward_map: (f32, f32)) -> Result<usize> {
     let m = &ds.meta;
     if m.pixels() {
         bail!("{}: pixel datasets train from the file (DatasetSampler), not from memory", ds.path().display());
     }
     let b = buf.get_or_insert_with(|| InMemory::new_state(m.state_dim(), 8));
-    let t = m.episode_len;
     let mut n = 0;
     for e in 0..m.episodes {
-        if take.successful_only && !episode_succeeded(ds, e, t, task_data) {
+        if take.successful_only && !episode_succeeded(ds, e, take.script_only, task_data) {
             continue;
         }
-        for i in e * t..(e + 1) * t {
-            let r = if take.zero_rewards { 0.0 } else { ds.rewards[i] };
+        for i in ds.episode_range(e, take.script_only) {
+            let r = reward_map.0 * if take.zero_rewards { 0.0 } else { ds.rewards[i] } + reward_map.1;
             let (o, o2) = (ds.obs_index[i] as usize, ds.next_obs_index[i] as usize);
             b.push_state(ds.state(o), &ds.actions[i * 8..(i + 1) * 8], r, ds.state(o2), false)?;
             n += 1;
@@ -45,33 +46,42 @@ pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: b
 /// The samplers a method trains on: (first phase, second phase). Only bc_init has two phases
 /// (BC on the prior data, then CQL on the task data). State datasets are copied into memory;
 /// pixel datasets are read from their files batch by batch.
-pub fn for_method<'a>(method: Method, prior: &'a Dataset, task: &'a Dataset) -> Result<(Box<dyn Sampler + 'a>, Option<Box<dyn Sampler + 'a>>)> {
+/// `script_only`: (prior, task) — train on each episode only up to where its script ended.
+/// `reward_map`: (scale, shift) — the learner sees `scale · r + shift` (after zeroing).
+pub fn for_method<'a>(
+    method: Method,
+    prior: &'a Dataset,
+    task: &'a Dataset,
+    script_only: (bool, bool),
+    reward_map: (f32, f32),
+) -> Result<(Box<dyn Sampler + 'a>, Option<Box<dyn Sampler + 'a>>)> {
     if prior.meta.obs_mode != task.meta.obs_mode || prior.meta.state_dim() != task.meta.state_dim() {
         bail!("the prior and task datasets have different observations ({} vs {})", prior.path().display(), task.path().display());
     }
-    let keep = Take { zero_rewards: false, successful_only: false };
-    let zeroed = Take { zero_rewards: true, successful_only: false };
-    let good = Take { zero_rewards: false, successful_only: true };
+    let (sp, st) = script_only;
+    let keep = |script_only| Take { zero_rewards: false, successful_only: false, script_only };
+    let zeroed = Take { zero_rewards: true, successful_only: false, script_only: sp };
+    let good = |script_only| Take { zero_rewards: false, successful_only: true, script_only };
     // (dataset, is task data, how) for each phase.
     let (a, b): (Vec<(&Dataset, bool, Take)>, Vec<(&Dataset, bool, Take)>) = match method {
-        Method::Cog | Method::Sac => (vec![(prior, false, zeroed), (task, true, keep)], vec![]),
-        Method::NoPrior => (vec![(task, true, keep)], vec![]),
-        Method::BcInit => (vec![(prior, false, zeroed)], vec![(task, true, keep)]),
-        Method::BcAll => (vec![(prior, false, keep), (task, true, keep)], vec![]),
-        Method::BcOracle => (vec![(prior, false, good), (task, true, good)], vec![]),
+        Method::Cog | Method::Sac => (vec![(prior, false, zeroed), (task, true, keep(st))], vec![]),
+        Method::NoPrior => (vec![(task, true, keep(st))], vec![]),
+        Method::BcInit => (vec![(prior, false, zeroed)], vec![(task, true, keep(st))]),
+        Method::BcAll => (vec![(prior, false, keep(sp)), (task, true, keep(st))], vec![]),
+        Method::BcOracle => (vec![(prior, false, good(sp)), (task, true, good(st))], vec![]),
     };
     let build = |parts: &[(&'a Dataset, bool, Take)]| -> Result<Box<dyn Sampler + 'a>> {
         if task.meta.pixels() {
             let mut s = DatasetSampler::new();
+            s.map_rewards(reward_map.0, reward_map.1);
             for &(ds, task_data, take) in parts {
-                let t = ds.meta.episode_len;
-                s.add(ds, take.zero_rewards, |e| !take.successful_only || episode_succeeded(ds, e, t, task_data))?;
+                s.add(ds, take.zero_rewards, take.script_only, |e| !take.successful_only || episode_succeeded(ds, e, take.script_only, task_data))?;
             }
             Ok(Box::new(s))
         } else {
             let mut buf = None;
             for &(ds, task_data, take) in parts {
-                append(&mut buf, ds, take, task_data)?;
+                append(&mut buf, ds, take, task_data, reward_map)?;
             }
             Ok(Box::new(buf.expect("at least one dataset per phase")))
         }
@@ -85,9 +95,9 @@ pub fn for_method<'a>(method: Method, prior: &'a Dataset, task: &'a Dataset) -> 
 }
 
 /// Task data: the episode earned a reward; prior data: its scripted skill reached its goal.
-fn episode_succeeded(ds: &Dataset, e: usize, t: usize, task_data: bool) -> bool {
+fn episode_succeeded(ds: &Dataset, e: usize, script_only: bool, task_data: bool) -> bool {
     if task_data {
-        ds.rewards[e * t..(e + 1) * t].iter().any(|&r| r > 0.0)
+        ds.rewards[ds.episode_range(e, script_only)].iter().any(|&r| r > 0.0)
     } else {
         ds.episode_success[e] != 0
     }

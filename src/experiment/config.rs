@@ -62,6 +62,12 @@ pub struct DatasetConfig {
     pub seed: u64,
     /// Policy mixture, name -> weight (default: the paper's composition for the task).
     pub policies: Option<BTreeMap<String, f64>>,
+    /// Train on each episode only up to where its script ended (the paper's scripted
+    /// trajectories end with the return to neutral, Appendix A.1 Algorithm 3), or on the whole
+    /// fixed-length episode, idle hold included. Default: true for the prior data (its idle hold
+    /// at neutral is where the task data starts, and there it outnumbers the task's actions),
+    /// false for the task data (its hold is the rewarded goal). Why: results/README.md.
+    pub end_with_script: Option<bool>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -133,6 +139,15 @@ pub struct LearnerConfig {
     pub target_entropy: Option<f64>,
     /// Entropy weight of behaviour cloning.
     pub bc_entropy_weight: Option<f64>,
+    /// Standardise state observations by the training data's mean and std (default true; see
+    /// `ObsNorm` in `src/learn/nets.rs`). Ignored for pixels (images are scaled to [0, 1]).
+    pub normalize_obs: Option<bool>,
+    /// Rewards the RL learners see: `reward_scale · r + reward_shift`, after prior rewards are
+    /// zeroed (defaults 1 and 0). The original code's `--use-positive-rew` is scale 6, shift 4
+    /// ("Translate 0/1 rewards to +4/+10 rewards", avisingh599/cog `examples/cog.py`). Reported
+    /// success is always the environment's own.
+    pub reward_scale: Option<f32>,
+    pub reward_shift: Option<f32>,
     /// Hidden widths of the state MLPs.
     pub hidden: Option<Vec<i64>>,
     /// Random-crop augmentation of the image network.
@@ -311,6 +326,18 @@ impl Loaded {
 
     pub fn checkpoint_every(&self) -> u64 {
         self.config.training.checkpoint_every.unwrap_or(self.config.eval.every)
+    }
+
+    /// (scale, shift) of the rewards the learners see.
+    pub fn reward_map(&self) -> (f32, f32) {
+        let l = &self.config.learner;
+        (l.reward_scale.unwrap_or(1.0), l.reward_shift.unwrap_or(0.0))
+    }
+
+    /// Whether training uses (prior, task) episodes only up to where their scripts ended.
+    pub fn end_with_script(&self) -> (bool, bool) {
+        let d = &self.config.data;
+        (d.prior.end_with_script.unwrap_or(true), d.task.end_with_script.unwrap_or(false))
     }
 
     pub fn bc_init_steps(&self) -> u64 {

@@ -14,6 +14,7 @@ use crate::data::{DataKind, Dataset, PolicyShare};
 use crate::env::{Action, Environment, ObsMode, Observation};
 use crate::learn::actor_critic::ActorCritic;
 use crate::learn::{Bc, BcConfig, Cql, CqlConfig, NetConfig, Sac, SacConfig, Sampler};
+use crate::learn::nets::ObsNorm;
 use crate::rollout::{write_atomic, Actor, RolloutOptions};
 use anyhow::{anyhow, bail, Context, Result};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
@@ -43,7 +44,17 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
     if let Some(p) = &d.path {
         return p.clone();
     }
-    let key = format!("{:?}|{:?}|{:?}|{}|{}|{:?}|{}", c.task, c.obs, kind, d.transitions, d.seed, d.policies, loaded.episode_len());
+    let key = format!(
+        "{:?}|{:?}|{:?}|{}|{}|{:?}|{}|v{}",
+        c.task,
+        c.obs,
+        kind,
+        d.transitions,
+        d.seed,
+        d.policies,
+        loaded.episode_len(),
+        crate::data::FORMAT_VERSION
+    );
     let tag = if kind == DataKind::Prior { "prior" } else { "task" };
     out.join("data").join(format!("{tag}-{:012x}.npz", super::config::fnv1a64(key.as_bytes()) & 0xffff_ffff_ffff))
 }
@@ -147,24 +158,33 @@ impl Learner {
     }
 }
 
-fn net_config(loaded: &Loaded, obs_dim: usize) -> NetConfig {
+fn net_config(loaded: &Loaded, obs_dim: usize, stats: &Option<ObsNorm>) -> NetConfig {
     let l = &loaded.config.learner;
     match loaded.config.obs {
         ObsMode::Pixels => NetConfig::Pixels { augment: l.augment.unwrap_or(true), crop_pad: 4 },
-        ObsMode::State => {
-            let mut n = NetConfig::state(obs_dim as i64);
-            if let (NetConfig::State { hidden, .. }, Some(h)) = (&mut n, &l.hidden) {
-                *hidden = h.clone();
-            }
-            n
-        }
+        ObsMode::State => NetConfig::State {
+            obs_dim: obs_dim as i64,
+            hidden: l.hidden.clone().unwrap_or_else(|| NetConfig::state(0).hidden()),
+            norm: if l.normalize_obs.unwrap_or(true) { stats.clone() } else { None },
+        },
     }
 }
 
+/// Observation statistics of every state observation in the datasets a method trains on (the
+/// task data alone for "no prior data"), the same for all its phases (BC-init hands its policy on).
+fn obs_stats(method: Method, prior: &Dataset, task: &Dataset) -> Option<ObsNorm> {
+    if task.meta.pixels() {
+        return None;
+    }
+    let d = task.meta.state_dim();
+    let sets: Vec<&Dataset> = if method == Method::NoPrior { vec![task] } else { vec![prior, task] };
+    Some(ObsNorm::from_rows(d, sets.into_iter().flat_map(|ds| ds.states.chunks_exact(d))))
+}
+
 /// Builds the learner of one phase of a method.
-fn make_learner(loaded: &Loaded, method: Method, phase: usize, seed: u64, obs_dim: usize) -> Result<Learner> {
+fn make_learner(loaded: &Loaded, method: Method, phase: usize, seed: u64, obs_dim: usize, stats: &Option<ObsNorm>) -> Result<Learner> {
     let l = &loaded.config.learner;
-    let net = net_config(loaded, obs_dim);
+    let net = net_config(loaded, obs_dim, stats);
     let device = loaded.config.device;
     let bc = |seed: u64| -> Result<Learner> {
         let mut c = BcConfig { net: net.clone(), device, seed, ..BcConfig::default() };
@@ -335,7 +355,8 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     std::fs::create_dir_all(&cell.dir)?;
     let progress_path = cell.dir.join("progress.json");
     let obs_dim = sh.task.meta.state_dim();
-    let (mut buf_a, mut buf_b) = buffers::for_method(cell.method, sh.prior, sh.task)?;
+    let stats = obs_stats(cell.method, sh.prior, sh.task);
+    let (mut buf_a, mut buf_b) = buffers::for_method(cell.method, sh.prior, sh.task, loaded.end_with_script(), loaded.reward_map())?;
     let phases: Vec<u64> = if cell.method == Method::BcInit {
         vec![loaded.bc_init_steps(), cfg.training.gradient_steps]
     } else {
@@ -352,7 +373,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
         final_eval: BTreeMap::new(),
     };
     let mut phase = 0usize;
-    let mut learner = make_learner(loaded, cell.method, 0, cell.seed, obs_dim)?;
+    let mut learner = make_learner(loaded, cell.method, 0, cell.seed, obs_dim, &stats)?;
     // Resume from the last checkpoint, if its progress record agrees with it.
     if progress_path.exists() {
         let pr: Progress = serde_json::from_slice(&std::fs::read(&progress_path)?).with_context(|| format!("{}: unreadable", progress_path.display()))?;
@@ -360,7 +381,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
             bail!("{}: from a different config; run with --fresh or change `output`", progress_path.display());
         }
         let ck = cell.dir.join(format!("phase{}.ckpt", pr.phase));
-        learner = make_learner(loaded, cell.method, pr.phase, cell.seed, obs_dim)?;
+        learner = make_learner(loaded, cell.method, pr.phase, cell.seed, obs_dim, &stats)?;
         if ck.exists() && learner.load_checkpoint(&ck).is_ok() && learner.steps() == pr.checkpoint_step {
             phase = pr.phase;
             result = pr.result;
@@ -368,7 +389,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
         } else {
             say(sh.bars, sh.show, &format!("{}: checkpoint and progress disagree; starting the cell again", cell.name()));
             phase = 0;
-            learner = make_learner(loaded, cell.method, 0, cell.seed, obs_dim)?;
+            learner = make_learner(loaded, cell.method, 0, cell.seed, obs_dim, &stats)?;
         }
     }
     let bar = if sh.show { sh.bars.add(ProgressBar::new(total)) } else { ProgressBar::hidden() };
@@ -379,6 +400,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     env.set_episode_len(loaded.episode_len());
     let device = cfg.device.resolve()?;
     let mut started = Instant::now();
+    let mut last_eval = (result.steps, Instant::now());
     let ck_every = loaded.checkpoint_every();
     let mut sums: BTreeMap<&'static str, (f64, u64)> = BTreeMap::new();
     while phase < phases.len() {
@@ -404,6 +426,14 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
                 }
                 let msg: Vec<String> = success.iter().map(|(c, r)| format!("{}={r:.2}", short(c))).collect();
                 bar.set_message(msg.join(" "));
+                if !sh.show {
+                    // No terminal (a log file, nohup): one line per evaluation instead of the bar.
+                    let d = &result.diagnostics[result.diagnostics.len() - 1].values;
+                    let q: Vec<String> = ["q_data", "q_policy", "bellman"].iter().filter_map(|k| d.get(*k).map(|v| format!("{k} {v:.1}"))).collect();
+                    let rate = (s - last_eval.0) as f64 / last_eval.1.elapsed().as_secs_f64().max(1e-9);
+                    last_eval = (s, Instant::now());
+                    say(sh.bars, false, &format!("{} step {s}/{total} ({rate:.1} steps/s since the last): {} | {}", cell.name(), msg.join(" "), q.join(", ")));
+                }
                 result.curve.push(EvalPoint { step: s, success, episodes: cfg.eval.episodes });
             }
             if s % ck_every == 0 && s < total {
@@ -423,7 +453,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
             // bc_init: the behaviour-cloned policy becomes the CQL learner's initial policy.
             let bc_policy = cell.dir.join("bc_policy.pt");
             learner.save_policy(&bc_policy)?;
-            let mut next = make_learner(loaded, cell.method, phase + 1, cell.seed, obs_dim)?;
+            let mut next = make_learner(loaded, cell.method, phase + 1, cell.seed, obs_dim, &stats)?;
             if let Learner::Ac(l) = &mut next {
                 l.init_policy_from(&bc_policy)?;
             }

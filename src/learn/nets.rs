@@ -41,7 +41,48 @@ pub enum NetConfig {
         /// (`hidden_sizes=[M, M, M]`, `M = 256`, CQL `examples/cql_mujoco_new.py`).
         #[serde(default = "mlp_default")]
         hidden: Vec<i64>,
+        /// Standardisation of the inputs by the training data's statistics (`None`: raw).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        norm: Option<ObsNorm>,
     },
+}
+
+/// Per-dimension standardisation of state observations, x ↦ (x − mean) / std. The paper's
+/// networks read images scaled to [0, 1]; a state vector mixes metres, quaternion components,
+/// a finger opening that spans 2 cm and a 0/1 flag, so without it the MLP sees differences of
+/// millimetres that decide the task as input changes of ~1e-3. Stored with the networks, so a
+/// loaded policy applies the statistics it was trained with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObsNorm {
+    pub mean: Vec<f32>,
+    pub std: Vec<f32>,
+}
+
+impl ObsNorm {
+    /// Smallest std used: near-constant dimensions (the gripper's pitch, say) are scaled by at
+    /// most 1/STD_FLOOR rather than blown up.
+    pub const STD_FLOOR: f32 = 1e-2;
+
+    /// Mean and std (floored) over the rows of a row-major `[rows, dim]` slice.
+    pub fn from_rows<'a>(dim: usize, rows: impl Iterator<Item = &'a [f32]>) -> ObsNorm {
+        let (mut n, mut s, mut ss) = (0f64, vec![0f64; dim], vec![0f64; dim]);
+        for r in rows {
+            n += 1.0;
+            for (k, &x) in r.iter().enumerate() {
+                s[k] += x as f64;
+                ss[k] += (x as f64) * (x as f64);
+            }
+        }
+        let n = n.max(1.0);
+        let mean: Vec<f32> = s.iter().map(|&v| (v / n) as f32).collect();
+        let std = (0..dim).map(|k| ((ss[k] / n - (s[k] / n).powi(2)).max(0.0).sqrt() as f32).max(Self::STD_FLOOR)).collect();
+        ObsNorm { mean, std }
+    }
+
+    fn tensors(&self, dev: Device) -> (Tensor, Tensor) {
+        (Tensor::from_slice(&self.mean).to_device(dev), Tensor::from_slice(&self.std).to_device(dev).reciprocal())
+    }
 }
 
 fn yes() -> bool {
@@ -59,9 +100,16 @@ impl NetConfig {
         NetConfig::Pixels { augment: true, crop_pad: 4 }
     }
     pub fn state(obs_dim: i64) -> Self {
-        NetConfig::State { obs_dim, hidden: mlp_default() }
+        NetConfig::State { obs_dim, hidden: mlp_default(), norm: None }
     }
-    fn hidden(&self) -> Vec<i64> {
+    /// (mean, 1/std) tensors of the input standardisation, if any.
+    fn norm_tensors(&self, dev: Device) -> Option<(Tensor, Tensor)> {
+        match self {
+            NetConfig::State { norm: Some(n), .. } => Some(n.tensors(dev)),
+            _ => None,
+        }
+    }
+    pub fn hidden(&self) -> Vec<i64> {
         match self {
             NetConfig::Pixels { .. } => vec![1024, 512, 256],
             NetConfig::State { hidden, .. } => hidden.clone(),
@@ -237,11 +285,12 @@ pub fn crop_cpu(obs: &Tensor, pad: i64, oy: &[i64], ox: &[i64]) -> Tensor {
 
 /// Observation features: the encoder output for images, the raw vector for states. Images may be
 /// given as stored (uint8 [B, 48, 48, 3]) or already through [`prepare_obs`] (float, NCHW logical).
-fn features(enc: &Option<ConvEncoder>, obs: &Tensor) -> Tensor {
-    match enc {
-        Some(e) if obs.kind() == Kind::Uint8 => e.forward(&to_nchw_float(obs)),
-        Some(e) => e.forward(obs),
-        None => obs.shallow_clone(),
+fn features(enc: &Option<ConvEncoder>, norm: &Option<(Tensor, Tensor)>, obs: &Tensor) -> Tensor {
+    match (enc, norm) {
+        (Some(e), _) if obs.kind() == Kind::Uint8 => e.forward(&to_nchw_float(obs)),
+        (Some(e), _) => e.forward(obs),
+        (None, Some((mean, inv_std))) => (obs - mean) * inv_std,
+        (None, None) => obs.shallow_clone(),
     }
 }
 
@@ -265,6 +314,8 @@ fn feature_dim(cfg: &NetConfig) -> i64 {
 /// Q(s, a): features → [W_o·h + W_a·a + b] → ReLU → hidden layers → scalar.
 pub struct QNet {
     pub enc: Option<ConvEncoder>,
+    /// Input standardisation (mean, 1/std), constants.
+    norm: Option<(Tensor, Tensor)>,
     /// First FC layer split: observation part [H1, F], action part [H1, A], bias [H1].
     pub w_obs: Tensor,
     pub w_act: Tensor,
@@ -287,12 +338,12 @@ impl QNet {
             layers.push(hidden_layer(rng, &init, hidden[i - 1], hidden[i], dev));
         }
         let out = Linear::new(rng, *hidden.last().unwrap(), 1, init.last_w, None, dev);
-        QNet { enc, w_obs: leaf(w_obs), w_act: leaf(w_act), b0: first.b, layers, out }
+        QNet { enc, norm: cfg.norm_tensors(dev), w_obs: leaf(w_obs), w_act: leaf(w_act), b0: first.b, layers, out }
     }
 
     /// Observation features h(s) ([B, F]).
     pub fn features(&self, obs: &Tensor) -> Tensor {
-        features(&self.enc, obs)
+        features(&self.enc, &self.norm, obs)
     }
 
     /// The state part of the first layer, `W_o·h(s) + b` ([B, H1]), computed once per state.
@@ -338,6 +389,7 @@ impl QNet {
         use super::params::detached_copy as c;
         QNet {
             enc: self.enc.as_ref().map(|e| ConvEncoder { convs: e.convs.iter().map(|(w, b)| (c(w), c(b))).collect() }),
+            norm: self.norm.as_ref().map(|(m, s)| (m.shallow_clone(), s.shallow_clone())),
             w_obs: c(&self.w_obs),
             w_act: c(&self.w_act),
             b0: c(&self.b0),
@@ -351,6 +403,7 @@ impl QNet {
 /// u ~ N(mean, σ²). Two last layers (mean and log σ) as the original `TanhGaussianPolicy`.
 pub struct PolicyNet {
     pub enc: Option<ConvEncoder>,
+    norm: Option<(Tensor, Tensor)>,
     pub layers: Vec<Linear>,
     pub mean: Linear,
     pub log_std: Linear,
@@ -407,11 +460,11 @@ impl PolicyNet {
         }
         let mean = Linear::new(rng, inp, act_dim, init.last_w, None, dev);
         let log_std = Linear::new(rng, inp, act_dim, init.last_w, None, dev);
-        PolicyNet { enc, layers, mean, log_std, act_dim }
+        PolicyNet { enc, norm: cfg.norm_tensors(dev), layers, mean, log_std, act_dim }
     }
 
     pub fn dist(&self, obs: &Tensor) -> Gaussian {
-        let mut h = features(&self.enc, obs);
+        let mut h = features(&self.enc, &self.norm, obs);
         for l in &self.layers {
             h = l.forward(&h).relu();
         }

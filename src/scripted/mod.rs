@@ -32,6 +32,13 @@ pub trait Policy: Send {
     /// Whether the attempt achieved the policy's own goal, judged from the environment's events
     /// at the end of the episode (for success-rate reports and the tests' bands).
     fn succeeded(&self, env: &Environment) -> bool;
+    /// Whether the script has run its last step (its return to neutral included): from here on
+    /// it only holds still. The paper's scripts end the trajectory there (Algorithm 3, "End
+    /// scripted trajectory"); datasets record where (`episode_lengths`). Never, for a policy
+    /// without a script.
+    fn finished(&self) -> bool {
+        false
+    }
 }
 
 /// Every policy `make` knows, pick-place first.
@@ -192,6 +199,10 @@ impl Policy for Scripted {
 
     fn succeeded(&self, env: &Environment) -> bool {
         self.check.holds(env)
+    }
+
+    fn finished(&self) -> bool {
+        self.plan.as_ref().is_some_and(|p| p.finished())
     }
 }
 
