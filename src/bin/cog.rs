@@ -137,6 +137,22 @@ enum Command {
         #[arg(long, default_value_t = 2)]
         rollout_episodes: usize,
     },
+    /// Print a run's learned Q along the episodes of its datasets (diagnosis of stitching).
+    ///
+    /// For the prior and the task data, split by whether each episode's script reached its goal,
+    /// the mean of min(Q1, Q2) at each step of the scripts for the dataset's action and for the
+    /// policy's action. If value propagates from the task data into the prior data, the prior's
+    /// successful episodes should rise towards the task's start values and stand above the failed
+    /// ones. Reads the run's config, datasets and the cell's last checkpoint.
+    QProfile {
+        /// The experiment config the run used.
+        config: PathBuf,
+        /// cog, no_prior, bc_init or sac.
+        #[arg(long, default_value = "cog")]
+        method: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Measure speed on this machine (one thread) and print a table.
     #[command(subcommand)]
     Bench(Bench),
@@ -388,6 +404,13 @@ fn main() -> ExitCode {
         Command::Collect { task, kind, obs, transitions, seed, policies, episode_len, workers, out } => {
             collect(task, kind, obs, transitions, seed, policies, episode_len, workers, &out)
         }
+        Command::QProfile { config, method, seed } => (|| {
+            let loaded = cog::experiment::config::Loaded::from_file(&config)?;
+            let m: cog::experiment::config::Method = serde_json::from_value(serde_json::Value::String(method.clone()))
+                .map_err(|_| anyhow::anyhow!("--method {method}: unknown (valid: cog, no_prior, bc_init, sac)"))?;
+            print!("{}", cog::experiment::runner::q_profile(&loaded, m, seed)?);
+            Ok(())
+        })(),
         Command::Eval { checkpoint, task, condition, trials, seed, episode_len, rollouts, rollout_episodes } => {
             eval(&checkpoint, task, &condition, trials, seed, episode_len, rollouts, rollout_episodes)
         }

@@ -630,3 +630,53 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     write_report(&results, &out, &extras)?;
     Ok(out)
 }
+
+/// The learned Q-function of a run's RL cell along its datasets' episodes, for diagnosis (does
+/// value reach the prior data's states?). Returns lines of text: for the prior and the task data,
+/// split by whether the episode's script reached its goal, the mean min_j Q_j(s_t, a_t) of the
+/// dataset actions at each step t of the scripts, and the mean of min_j Q_j(s_t, π(s_t)).
+pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
+    use std::fmt::Write;
+    if !method.is_rl() {
+        bail!("{}: not an RL method (no Q-function); choose cog, no_prior, bc_init or sac", method.name());
+    }
+    let out = loaded.output_dir();
+    let (prior, task) = (ensure_dataset(loaded, DataKind::Prior, &out, false)?, ensure_dataset(loaded, DataKind::Task, &out, false)?);
+    let cell = Cell { method, seed, dir: out.join("cells").join(format!("{}-s{seed}", method.name())) };
+    // BC-init's Q-function is its second phase's.
+    let phase = if method == Method::BcInit { 1 } else { 0 };
+    let ck = cell.dir.join(format!("phase{phase}.ckpt"));
+    let stats = obs_stats(method, &prior, &task);
+    let Learner::Ac(mut l) = make_learner(loaded, method, phase, seed, task.meta.state_dim(), &stats)? else {
+        bail!("{}: phase {phase} is not an RL phase", cell.name());
+    };
+    if !ck.exists() {
+        bail!("{}: no checkpoint (run the experiment first)", ck.display());
+    }
+    l.load_checkpoint(&ck)?;
+    let mut s = String::new();
+    writeln!(s, "{} at step {} ({}): mean over episodes of min Q(s_t, a_t) [data action] / min Q(s_t, pi(s_t)) [policy]", cell.name(), l.step, ck.display())?;
+    for (name, ds) in [("prior", &prior), ("task", &task)] {
+        for ok in [true, false] {
+            let eps: Vec<usize> = (0..ds.meta.episodes).filter(|&e| (ds.episode_success[e] != 0) == ok).collect();
+            if eps.is_empty() {
+                continue;
+            }
+            let t_max = eps.iter().map(|&e| ds.episode_range(e, true).len()).max().unwrap_or(0);
+            let mut line = format!("{name} data, {} episodes whose script {}:", eps.len(), if ok { "succeeded" } else { "failed" });
+            for t in (0..t_max).step_by(2) {
+                let rows: Vec<usize> = eps.iter().map(|&e| ds.episode_range(e, true)).filter(|r| t < r.len()).map(|r| r.start + t).collect();
+                let obs: Vec<f32> = rows.iter().flat_map(|&i| ds.state(ds.obs_index[i] as usize).to_vec()).collect();
+                let act: Vec<f32> = rows.iter().flat_map(|&i| ds.actions[i * 8..(i + 1) * 8].to_vec()).collect();
+                let d = ds.meta.state_dim() as i64;
+                let o = Tensor::from_slice(&obs).view([-1, d]).to_device(l.device);
+                let a = Tensor::from_slice(&act).view([-1, 8]).to_device(l.device);
+                let q_data = l.q_min(&o, &a).mean(tch::Kind::Float).double_value(&[]);
+                let q_pi = l.q_min(&o, &l.act_deterministic(&o)).mean(tch::Kind::Float).double_value(&[]);
+                let _ = write!(line, " t{t} {q_data:.1}/{q_pi:.1}");
+            }
+            writeln!(s, "{line}")?;
+        }
+    }
+    Ok(s)
+}
