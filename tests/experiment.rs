@@ -221,7 +221,6 @@ fn a_tiny_pixel_experiment_trains_from_the_dataset_file() {
 fn the_dataset_sampler_zeroes_prior_rewards_and_pairs_observations() {
     use cog::data::collect::{collect, CollectSpec};
     use cog::data::{DataKind, Dataset, PolicyShare};
-    use rand::SeedableRng;
     use cog::learn::Sampler;
     use rand::SeedableRng;
     let dir = tempfile::tempdir().unwrap();
