@@ -377,7 +377,7 @@ impl Dataset {
         writeln!(s, "  scripts ended within their episode in {ended} of {} episodes, after {mean_len:.1} steps on average (the rest only holds still)", m.episodes)?;
         let rewarded = self.rewards.iter().filter(|&&r| r > 0.0).count();
         let rewarded_eps = (0..m.episodes)
-            .filter(|&e| self.rewards[e * m.episode_len..(e + 1) * m.episode_len].iter().any(|&r| r > 0.0))
+            .filter(|&e| self.rewards[self.episode_range(e, false)].iter().any(|&r| r > 0.0))
             .count();
         writeln!(s, "  reward > 0 on {rewarded} transitions ({:.1} %), in {rewarded_eps} episodes", 100.0 * rewarded as f64 / m.transitions.max(1) as f64)?;
         writeln!(s, "  policy success (its own goal, at the end of its episode):")?;
@@ -396,7 +396,7 @@ impl Dataset {
         writeln!(s, "  events (fraction of episodes in which each is ever > 0.5):")?;
         for (k, name) in m.event_names.iter().enumerate() {
             let ever = (0..m.episodes)
-                .filter(|&e| (e * m.episode_len..(e + 1) * m.episode_len).any(|i| self.event_value(i, k) > 0.5))
+                .filter(|&e| self.episode_range(e, false).any(|i| self.event_value(i, k) > 0.5))
                 .count();
             writeln!(s, "    {name:<28} {:>5.1} %", 100.0 * ever as f64 / m.episodes.max(1) as f64)?;
         }

@@ -164,7 +164,7 @@ fn net_config(loaded: &Loaded, obs_dim: usize, stats: &Option<ObsNorm>) -> NetCo
         ObsMode::Pixels => NetConfig::Pixels { augment: l.augment.unwrap_or(true), crop_pad: 4 },
         ObsMode::State => NetConfig::State {
             obs_dim: obs_dim as i64,
-            hidden: l.hidden.clone().unwrap_or_else(|| NetConfig::state(0).hidden()),
+            hidden: l.hidden.clone().unwrap_or_else(crate::learn::nets::mlp_default),
             norm: if l.normalize_obs.unwrap_or(true) { stats.clone() } else { None },
         },
     }
@@ -640,19 +640,23 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
     if !method.is_rl() {
         bail!("{}: not an RL method (no Q-function); choose cog, no_prior, bc_init or sac", method.name());
     }
+    if loaded.config.obs != ObsMode::State {
+        bail!("{}: q-profile reads state runs only (obs = \"state\")", loaded.path.display());
+    }
     let out = loaded.output_dir();
-    let (prior, task) = (ensure_dataset(loaded, DataKind::Prior, &out, false)?, ensure_dataset(loaded, DataKind::Task, &out, false)?);
     let cell = Cell { method, seed, dir: out.join("cells").join(format!("{}-s{seed}", method.name())) };
     // BC-init's Q-function is its second phase's.
     let phase = if method == Method::BcInit { 1 } else { 0 };
     let ck = cell.dir.join(format!("phase{phase}.ckpt"));
+    // Before the datasets: a missing cell must not start a collection.
+    if !ck.exists() {
+        bail!("{}: no checkpoint (run the experiment first)", ck.display());
+    }
+    let (prior, task) = (ensure_dataset(loaded, DataKind::Prior, &out, false)?, ensure_dataset(loaded, DataKind::Task, &out, false)?);
     let stats = obs_stats(method, &prior, &task);
     let Learner::Ac(mut l) = make_learner(loaded, method, phase, seed, task.meta.state_dim(), &stats)? else {
         bail!("{}: phase {phase} is not an RL phase", cell.name());
     };
-    if !ck.exists() {
-        bail!("{}: no checkpoint (run the experiment first)", ck.display());
-    }
     l.load_checkpoint(&ck)?;
     let mut s = String::new();
     writeln!(s, "{} at step {} ({}): mean over episodes of min Q(s_t, a_t) [data action] / min Q(s_t, pi(s_t)) [policy]", cell.name(), l.step, ck.display())?;

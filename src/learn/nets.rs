@@ -91,7 +91,8 @@ fn yes() -> bool {
 fn four() -> i64 {
     4
 }
-fn mlp_default() -> Vec<i64> {
+/// The state MLPs' default hidden widths.
+pub fn mlp_default() -> Vec<i64> {
     vec![256, 256, 256]
 }
 
@@ -109,7 +110,7 @@ impl NetConfig {
             _ => None,
         }
     }
-    pub fn hidden(&self) -> Vec<i64> {
+    fn hidden(&self) -> Vec<i64> {
         match self {
             NetConfig::Pixels { .. } => vec![1024, 512, 256],
             NetConfig::State { hidden, .. } => hidden.clone(),
