@@ -383,9 +383,16 @@ fn bench(b: Bench) -> Result<()> {
         Bench::Learner { obs, threads, steps } => {
             let rows = cog::learn::bench::learner(obs == "pixels", threads, steps)?;
             println!("machine: {machine}");
-            println!("| learner | observation | threads | ms per gradient step (batch 256) |\n|---|---|---|---|");
+            println!("| learner | observation | threads | ms per gradient step (batch 256, median) |\n|---|---|---|---|");
             for (name, ms) in rows {
                 println!("| {name} | {obs} | {threads} | {ms:.1} |");
+            }
+            if obs == "state" {
+                let (gflop, rate, floor) = cog::learn::bench::state_gemm_floor();
+                println!(
+                    "GEMM floor of a state CQL step: {gflop:.2} GFLOP in its fully connected layers at {rate:.0} GFLOP/s \
+                     (this machine's sgemm, [1024x256]x[256x256], {threads} threads) = {floor:.1} ms"
+                );
             }
         }
     }
@@ -393,6 +400,7 @@ fn bench(b: Bench) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    cog::learn::tune_allocator();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render { scene, task, condition, seed, camera, size, quality, out } => match (scene, task) {

@@ -34,6 +34,7 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
+    cog::learn::tune_allocator();
     let cli = Cli::parse();
     let loaded = match &cli.config {
         Some(path) => Loaded::from_file(path),

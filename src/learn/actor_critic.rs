@@ -11,7 +11,7 @@
 
 use super::data::{Batch, Sampler};
 use super::nets::{prepare_obs, random_crop, NetConfig, PolicyNet, QNet};
-use super::params::{grads, polyak, randn, save_named, string_tensor, uniform, Adam, Named, RngState, TensorFile};
+use super::params::{grads, polyak, randn, save_named, string_tensor, uniform, Adam, Named, Packed, RngState, TensorFile};
 use super::policy::{load_policy_net, save_policy};
 use anyhow::{bail, Result};
 use rand::SeedableRng;
@@ -73,6 +73,8 @@ pub struct ActorCritic {
     policy_params: Named,
     q_params: Named,
     target_params: Named,
+    /// The target networks' parameters, packed like `opt_q`'s (for the Polyak update).
+    target_packed: Packed,
     opt_policy: Adam,
     opt_q: Adam,
     opt_alpha: Adam,
@@ -95,6 +97,7 @@ impl ActorCritic {
         let mut target_params = q1_target.named("q1_target");
         target_params.extend(q2_target.named("q2_target"));
         let alpha_named = vec![("log_alpha".to_string(), log_alpha.shallow_clone())];
+        let target_packed = Packed::new(&target_params);
         Ok(ActorCritic {
             opt_policy: Adam::new(&policy_params, settings.policy_lr),
             opt_q: Adam::new(&q_params, settings.q_lr),
@@ -112,6 +115,7 @@ impl ActorCritic {
             policy_params,
             q_params,
             target_params,
+            target_packed,
             step: 0,
             rng,
         })
@@ -156,7 +160,7 @@ impl ActorCritic {
         // J(α) = −E[log α · (log π(ã|s) + H̄)], H̄ = target entropy (SAC, Haarnoja et al. 2018b).
         let alpha_loss = -(&self.log_alpha * (logp_new.detach() + s.target_entropy)).mean(Kind::Float);
         let g = grads(&alpha_loss, &[("log_alpha".into(), self.log_alpha.shallow_clone())], false);
-        self.opt_alpha.apply(&[("log_alpha".into(), self.log_alpha.shallow_clone())], &g);
+        self.opt_alpha.apply(&g);
         let alpha = self.log_alpha.exp().detach();
 
         // ---- actions that carry no gradient: a_curr ~ π(·|s), a′ ~ π(·|s′) (twice) ----
@@ -221,10 +225,10 @@ impl ActorCritic {
 
         let g_q = grads(&q_loss, &self.q_params, true);
         let g_pi = grads(&policy_loss, &self.policy_params, false);
-        self.opt_q.apply(&self.q_params, &g_q);
-        self.opt_policy.apply(&self.policy_params, &g_pi);
+        self.opt_q.apply(&g_q);
+        self.opt_policy.apply(&g_pi);
         // Soft target update θ̄ ← (1 − τ)θ̄ + τθ, every step.
-        polyak(&self.target_params, &self.q_params, s.tau);
+        polyak(&self.target_packed, &self.opt_q.packed, s.tau);
         self.step += 1;
 
         Ok(TrainStats {

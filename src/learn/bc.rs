@@ -110,7 +110,7 @@ impl Bc {
             -&ll
         };
         let g = grads(&loss, &self.params, false);
-        self.opt.apply(&self.params, &g);
+        self.opt.apply(&g);
         self.step += 1;
         Ok(BcStats { step: self.step, loss: loss.double_value(&[]), log_likelihood: ll.double_value(&[]) })
     }

@@ -6,8 +6,9 @@
 //! action sets (dataset, uniform, π(·|s), π(·|s′)) in one batched FC call per Q network on top of
 //! `W_o·h(s) + b` computed once; ã for the policy loss in a separate call whose backward only
 //! reaches ã; targets and the s′ policy under `no_grad`; images channels-last. For the state MLPs
-//! (256×3) that leaves ≈2.3 GFLOP per step, almost all in the 256×256 layers: a floor of ≈21 ms on
-//! one core of the development machine (≈107 GFLOPS single-precision GEMM) and ≈12 ms on two.
+//! (256×3) that leaves ≈2.3 GFLOP per step, almost all in the 256×256 layers; [`state_gemm_floor`]
+//! counts them and times this machine's single-precision GEMM at that shape, which bounds a state
+//! CQL step from below (≈20 ms on one core of the development machine, ≈11.5 ms on two).
 
 use super::bc::{Bc, BcConfig};
 use super::cql::{Cql, CqlConfig};
@@ -43,18 +44,63 @@ pub fn random_data(pixels: bool, n: usize, seed: u64) -> Result<InMemory> {
     Ok(buf)
 }
 
+/// Milliseconds per call of `f`: the median over `steps` timed calls after 3 warm-up calls
+/// (allocator, oneDNN primitive caches). The median, because on a shared machine a few steps can
+/// be slowed by other processes.
 fn time_ms(steps: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
-    for _ in 0..2 {
-        f()?; // warm-up (allocator, oneDNN primitive caches)
-    }
-    let t = Instant::now();
-    for _ in 0..steps {
+    for _ in 0..3 {
         f()?;
     }
-    Ok(t.elapsed().as_secs_f64() * 1e3 / steps as f64)
+    let mut t: Vec<f64> = Vec::with_capacity(steps);
+    for _ in 0..steps.max(1) {
+        let start = Instant::now();
+        f()?;
+        t.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    t.sort_by(f64::total_cmp);
+    let n = t.len();
+    Ok(if n % 2 == 1 { t[n / 2] } else { 0.5 * (t[n / 2 - 1] + t[n / 2]) })
 }
 
-/// (learner, ms per gradient step) for CQL (past its BC warm start), SAC and BC at batch 256.
+/// Floating-point operations of the fully connected layers in one state CQL step (batch `b`, obs
+/// width `d`, `a` actions, hidden widths `h`), counting 2 per multiply-add, forward and backward
+/// as the step does them: the Q loss over 4 action sets per network (forward, input and weight
+/// gradients), the policy loss's ã through both Q networks (forward, input gradients), the two
+/// targets at s′ (forward), the policy at s (forward and backward) and at s′ (forward).
+pub fn state_cql_flops(b: f64, d: f64, a: f64, h: &[i64]) -> f64 {
+    let h: Vec<f64> = h.iter().map(|&x| x as f64).collect();
+    // Q: the action part of the first layer per row, the state part per state, then the stack.
+    let q_stack: f64 = h.windows(2).map(|w| w[0] * w[1]).sum::<f64>() + h.last().unwrap();
+    let q_row = a * h[0] + q_stack;
+    let q_state = d * h[0];
+    let pi_row = d * h[0] + h.windows(2).map(|w| w[0] * w[1]).sum::<f64>() + h.last().unwrap() * 2.0 * a;
+    let mac = 2.0 * (4.0 * b * q_row + b * q_state) * 3.0 // Q loss, 2 nets: fwd + dW + dX
+        + 2.0 * (b * q_row) * 2.0 // ã: fwd + dX
+        + 2.0 * (b * (q_row + q_state)) // targets: fwd
+        + b * pi_row * 3.0 // π(s): fwd + dW + dX
+        + b * pi_row; // π(s′): fwd
+    2.0 * mac
+}
+
+/// (GFLOP per state CQL step, this machine's GEMM rate in GFLOP/s at the step's dominant shape
+/// [1024×256]·[256×256] on the current torch threads, the implied floor in ms).
+pub fn state_gemm_floor() -> (f64, f64, f64) {
+    use tch::{Device, Kind, Tensor};
+    let flops = state_cql_flops(256.0, BENCH_STATE_DIM as f64, 8.0, &super::nets::mlp_default());
+    let x = Tensor::randn([1024, 256], (Kind::Float, Device::Cpu));
+    let w = Tensor::randn([256, 256], (Kind::Float, Device::Cpu));
+    let bias = Tensor::zeros([256], (Kind::Float, Device::Cpu));
+    let reps = 200;
+    let ms = time_ms(reps, || {
+        let _ = x.linear(&w, Some(&bias));
+        Ok(())
+    })
+    .unwrap_or(f64::NAN);
+    let rate = 2.0 * 1024.0 * 256.0 * 256.0 / (ms * 1e-3) / 1e9;
+    (flops / 1e9, rate, flops / 1e9 / rate * 1e3)
+}
+
+/// (learner, median ms per gradient step) for CQL (past its BC warm start), SAC and BC at batch 256.
 pub fn learner(pixels: bool, threads: usize, steps: usize) -> Result<Vec<(&'static str, f64)>> {
     if std::env::var("COG_NO_FTZ").is_err() {
         super::flush_denormals();

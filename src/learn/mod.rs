@@ -39,3 +39,26 @@ pub fn flush_denormals() {
         _mm_setcsr(_mm_getcsr() | 0x8040);
     }
 }
+
+/// Keeps freed tensor memory in the process instead of returning it to the kernel after every
+/// step. glibc's malloc serves blocks above a (dynamic) threshold with `mmap` and unmaps them on
+/// `free`, so every activation of a batch-256 step (a 1024×256 float block is 1 MiB) was a fresh
+/// mapping and ~65K page faults per step; `perf` showed page-fault handling as the largest
+/// non-GEMM cost of a state CQL step, and fixing the threshold at 32 MiB (glibc's maximum) took
+/// it from ~41 to ~31 ms on one thread (`cog bench learner`). Freed blocks above 1 GiB are still
+/// trimmed. A no-op where the C library is not glibc.
+pub fn tune_allocator() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        extern "C" {
+            fn mallopt(param: std::os::raw::c_int, value: std::os::raw::c_int) -> std::os::raw::c_int;
+        }
+        const M_TRIM_THRESHOLD: std::os::raw::c_int = -1;
+        const M_MMAP_THRESHOLD: std::os::raw::c_int = -3;
+        // SAFETY: mallopt only changes glibc's allocation parameters; both values are in range.
+        unsafe {
+            mallopt(M_MMAP_THRESHOLD, 32 << 20);
+            mallopt(M_TRIM_THRESHOLD, 1 << 30);
+        }
+    }
+}
