@@ -3,10 +3,10 @@
 //!
 //! Layers, bottom up: [`mujoco`] (the FFI layer, the only `unsafe` but for one intrinsic in
 //! `learn::flush_denormals` and glibc's `mallopt` in `learn::tune_allocator`), [`env`] (robot,
-//! tasks and the environment loop), [`scripted`] (the data-collecting policies), [`data`] (datasets and their collection), [`rollout`]
-//! (episodes as image sequences), [`device`] (where tensors live), [`learn`] (CQL, SAC and BC in
-//! tch), [`experiment`] (configs, the runner, the report), [`bench`] (the figures the README
-//! quotes).
+//! tasks and the environment loop), [`scripted`] (the data-collecting policies), [`data`]
+//! (datasets and their collection), [`rollout`] (episodes as image sequences), [`device`] (where
+//! tensors live), [`learn`] (CQL, SAC and BC in tch), [`experiment`] (configs, the runner, the
+//! report), [`bench`] (the figures the README quotes).
 
 pub mod bench;
 pub mod data;

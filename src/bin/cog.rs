@@ -387,12 +387,12 @@ fn bench(b: Bench) -> Result<()> {
             for (name, ms) in rows {
                 println!("| {name} | {obs} | {threads} | {ms:.1} |");
             }
+            // This machine's speed varies over time (a shared host: its sgemm rate was seen at 114
+            // and at 195 GFLOP/s per core on the same day), so the step times come with the rate.
+            let (gflop, rate, floor) = cog::learn::bench::state_gemm_floor();
+            println!("sgemm now, [1024x256]x[256x256] on {threads} threads: {rate:.0} GFLOP/s");
             if obs == "state" {
-                let (gflop, rate, floor) = cog::learn::bench::state_gemm_floor();
-                println!(
-                    "GEMM floor of a state CQL step: {gflop:.2} GFLOP in its fully connected layers at {rate:.0} GFLOP/s \
-                     (this machine's sgemm, [1024x256]x[256x256], {threads} threads) = {floor:.1} ms"
-                );
+                println!("GEMM floor of a state CQL step: {gflop:.2} GFLOP in its fully connected layers / {rate:.0} GFLOP/s = {floor:.1} ms");
             }
         }
     }

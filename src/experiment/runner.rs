@@ -45,7 +45,7 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
         return p.clone();
     }
     let key = format!(
-        "{:?}|{:?}|{:?}|{}|{}|{:?}|{}|v{}",
+        "{:?}|{:?}|{:?}|{}|{}|{:?}|{}|v{}|s{}",
         c.task,
         c.obs,
         kind,
@@ -53,7 +53,8 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
         d.seed,
         d.policies,
         loaded.episode_len(),
-        crate::data::FORMAT_VERSION
+        crate::data::FORMAT_VERSION,
+        crate::scripted::SCRIPTS_VERSION
     );
     let tag = if kind == DataKind::Prior { "prior" } else { "task" };
     out.join("data").join(format!("{tag}-{:012x}.npz", super::config::fnv1a64(key.as_bytes()) & 0xffff_ffff_ffff))
