@@ -31,6 +31,8 @@ use std::sync::Arc;
 /// Control period (s): 25 Hz, the original's ~24 Hz rounded to whole 5 ms physics steps.
 pub const CONTROL_PERIOD: f64 = 0.04;
 pub const ACTION_DIM: usize = 8;
+/// The gripper's action dimension: > 0.5 opens, < -0.5 closes, in between keeps the latch.
+pub const GRIPPER_ACTION: usize = 6;
 pub const ROBOT_STATE_DIM: usize = 9;
 pub const ROBOT_STATE_NAMES: [&str; ROBOT_STATE_DIM] =
     ["ee_x", "ee_y", "ee_z", "ee_qw", "ee_qx", "ee_qy", "ee_qz", "finger_opening", "gripper_open"];

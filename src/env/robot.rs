@@ -178,9 +178,9 @@ impl Robot {
             self.target_pos[i] = (p[i] + TRANSLATION_SCALE * a[i]).clamp(self.workspace_low[i], self.workspace_high[i]);
             self.target_rpy[i] = (self.target_rpy[i] + ROTATION_SCALE * a[3 + i]).clamp(-ORIENTATION_LIMITS[i], ORIENTATION_LIMITS[i]);
         }
-        if a[6] > 0.5 {
+        if a[super::GRIPPER_ACTION] > 0.5 {
             self.gripper = Gripper::Open;
-        } else if a[6] < -0.5 {
+        } else if a[super::GRIPPER_ACTION] < -0.5 {
             self.gripper = Gripper::Closed;
         }
     }

@@ -683,5 +683,67 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
             writeln!(s, "{line}")?;
         }
     }
+    if let Some(section) = grasp_decisions(&l, &prior)? {
+        s.push_str(&section);
+    }
     Ok(s)
+}
+
+/// The grasp's one decision, where the prior data's scripts close the gripper: prior states with
+/// the gripper (latched) open and the end-effector within 2 cm (horizontally) of the object, in
+/// bands of height above it. Per band: how often the data closes there, how often the learned
+/// deterministic policy would, and min Q of the data's action with its gripper command set to
+/// close (-0.75) and to open (+0.75), and at the policy's action as it is and with its gripper
+/// command set to close. `None` for a layout
+/// without an end-effector, gripper flag and object (`object_*` or the drawer's `target_*`).
+fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> Result<Option<String>> {
+    use crate::env::{ACTION_DIM, GRIPPER_ACTION};
+    use std::fmt::Write;
+    let layout = &ds.meta.observation_layout;
+    let at = |name: &str| layout.iter().position(|n| n == name);
+    let (Some(ee), Some(open), Some(obj)) = (at("ee_x"), at("gripper_open"), at("object_x").or_else(|| at("target_x"))) else {
+        return Ok(None);
+    };
+    const BAND: f32 = 0.005;
+    let mut bands: Vec<Vec<usize>> = vec![Vec::new(); 6];
+    for i in 0..ds.len() {
+        let o = ds.state(ds.obs_index[i] as usize);
+        let dxy = ((o[ee] - o[obj]).powi(2) + (o[ee + 1] - o[obj + 1]).powi(2)).sqrt();
+        let dz = o[ee + 2] - o[obj + 2];
+        if o[open] > 0.5 && dxy < 0.02 && (0.0..BAND * bands.len() as f32).contains(&dz) {
+            bands[(dz / BAND) as usize].push(i);
+        }
+    }
+    let mut s = String::new();
+    writeln!(s, "grasp decisions (prior data, gripper open, end-effector within 2 cm of the object in x-y), by height above it:")?;
+    writeln!(s, "height | rows | data closes | policy closes | policy gripper | Q(a, close) | Q(a, open) | Q(pi) | Q(pi, close)")?;
+    let d = ds.meta.state_dim() as i64;
+    for (k, rows) in bands.iter().enumerate().filter(|(_, r)| !r.is_empty()) {
+        let obs: Vec<f32> = rows.iter().flat_map(|&i| ds.state(ds.obs_index[i] as usize).to_vec()).collect();
+        let act: Vec<f32> = rows.iter().flat_map(|&i| ds.actions[i * ACTION_DIM..(i + 1) * ACTION_DIM].to_vec()).collect();
+        let n = rows.len();
+        let data_close = rows.iter().filter(|&&i| ds.actions[i * ACTION_DIM + GRIPPER_ACTION] < -0.5).count() as f64 / n as f64;
+        let o = Tensor::from_slice(&obs).view([-1, d]).to_device(l.device);
+        let a = Tensor::from_slice(&act).view([-1, ACTION_DIM as i64]).to_device(l.device);
+        let with_grip = |a: &Tensor, v: f64| {
+            let a = a.copy();
+            let _ = a.narrow(1, GRIPPER_ACTION as i64, 1).fill_(v);
+            l.q_min(&o, &a).mean(tch::Kind::Float).double_value(&[])
+        };
+        let pi = l.act_deterministic(&o);
+        let g = pi.narrow(1, GRIPPER_ACTION as i64, 1);
+        let pi_close = g.lt(-0.5).to_kind(tch::Kind::Float).mean(tch::Kind::Float).double_value(&[]);
+        let q_pi = l.q_min(&o, &pi).mean(tch::Kind::Float).double_value(&[]);
+        writeln!(
+            s,
+            "{:.1}-{:.1} cm | {n} | {data_close:.2} | {pi_close:.2} | {:+.2} | {:.2} | {:.2} | {q_pi:.2} | {:.2}",
+            k as f32 * BAND * 100.0,
+            (k + 1) as f32 * BAND * 100.0,
+            g.mean(tch::Kind::Float).double_value(&[]),
+            with_grip(&a, -0.75),
+            with_grip(&a, 0.75),
+            with_grip(&pi, -0.75)
+        )?;
+    }
+    Ok(Some(s))
 }

@@ -46,10 +46,11 @@ pub fn flush_denormals() {
 /// mapping and ~65K page faults per step; `perf` showed page-fault handling as the largest
 /// non-GEMM cost of a state CQL step, and fixing the threshold at 32 MiB (glibc's maximum) took
 /// it from ~41 to ~31 ms on one thread (`cog bench learner`). Freed blocks above 1 GiB are still
-/// trimmed. A no-op where the C library is not glibc.
+/// trimmed. A no-op where the C library is not glibc, or when `COG_NO_MALLOC_TUNING` is set
+/// (to measure the difference: `COG_NO_MALLOC_TUNING=1 cog bench learner`).
 pub fn tune_allocator() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    {
+    if std::env::var_os("COG_NO_MALLOC_TUNING").is_none() {
         extern "C" {
             fn mallopt(param: std::os::raw::c_int, value: std::os::raw::c_int) -> std::os::raw::c_int;
         }

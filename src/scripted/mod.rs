@@ -57,10 +57,11 @@ pub const NAMES: &[&str] = &[
     "take_target",
 ];
 
-/// Version of the scripted policies' behaviour, part of an experiment's dataset key: raise it
-/// whenever a change makes the same seed collect different data, so that `run-experiment` does
-/// not reuse a dataset collected by the old scripts.
-pub const SCRIPTS_VERSION: u32 = 1;
+/// Version of what a collection records (the scripts' behaviour, the state layout), part of an
+/// experiment's dataset key: raise it whenever a change makes the same seed collect different
+/// data, so that `run-experiment` does not reuse a dataset collected by the old code.
+/// 2: gripper commands only where they change the latch (`motion::grip_command`).
+pub const SCRIPTS_VERSION: u32 = 2;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data

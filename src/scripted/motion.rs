@@ -7,8 +7,8 @@
 //! its step limit; the plan then goes on with the next goal whatever happened (like the paper's
 //! scripts, which do not check that a grasp held).
 
-use crate::env::robot::{down_relative_rpy, ROTATION_SCALE, TRANSLATION_SCALE};
-use crate::env::{Action, Environment, ACTION_DIM};
+use crate::env::robot::{down_relative_rpy, Gripper, ROTATION_SCALE, TRANSLATION_SCALE};
+use crate::env::{Action, Environment, ACTION_DIM, GRIPPER_ACTION};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -42,6 +42,20 @@ impl Grip {
             Grip::Close => -1.0,
             Grip::Keep => 0.0,
         }
+    }
+}
+
+/// The gripper command a goal sends: its `grip` while the latch is not there yet, then "keep"
+/// (0) — as the original's scripts, whose gripper action is 0 but at the step that closes (−0.7)
+/// or opens (+0.7). Sending "open" through a whole approach and "close" through a whole carry
+/// made the data's gripper dimension two modes at ±0.75 with nothing between, and CQL's policy
+/// at the grasp stayed in the "open" mode although its Q-function rated closing ~4 higher
+/// (`cog q-profile`, results/README.md attempt S): gradient steps on the tanh-Gaussian cannot
+/// cross the low-valued "keep" band between the modes.
+fn grip_command(env: &Environment, grip: Grip) -> f64 {
+    match (grip, env.sim.robot.gripper) {
+        (Grip::Open, Gripper::Open) | (Grip::Close, Gripper::Closed) | (Grip::Keep, _) => 0.0,
+        (g, _) => g.value(),
     }
 }
 
@@ -161,7 +175,7 @@ impl Plan {
                     for k in 0..3 {
                         cmd[k] = (GAIN * (target[k] - p[k]) / TRANSLATION_SCALE).clamp(-speed, speed);
                     }
-                    cmd[6] = grip.value();
+                    cmd[GRIPPER_ACTION] = grip_command(env, grip);
                 }
                 Goal::Wait { grip, steps } => {
                     if self.t >= steps {
@@ -171,7 +185,7 @@ impl Plan {
                     for k in 0..3 {
                         cmd[k] = (GAIN * (self.anchor[k] - p[k]) / TRANSLATION_SCALE).clamp(-1.0, 1.0);
                     }
-                    cmd[6] = grip.value();
+                    cmd[GRIPPER_ACTION] = grip_command(env, grip);
                 }
                 Goal::Neutral { grip, steps } => {
                     // Stop pressing "neutral" once the arm is there: the idle steps that follow
@@ -184,7 +198,7 @@ impl Plan {
                         continue;
                     }
                     self.yaw = 0.0;
-                    cmd[6] = grip.value();
+                    cmd[GRIPPER_ACTION] = grip_command(env, grip);
                     cmd[7] = 1.0;
                 }
             }
