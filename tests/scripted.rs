@@ -212,3 +212,34 @@ fn trace() {
     }
     println!("succeeded {}", policy.succeeded(&env));
 }
+
+/// As in the original's scripts, a gripper command is sent only at the step that changes the
+/// latch (the grasp's close, the place's open); every other step "keeps" (|a| < 0.5).
+#[test]
+fn gripper_commands_only_where_the_latch_changes() {
+    use cog::env::GRIPPER_ACTION;
+    for (name, want_close, want_open) in [("grasp", 1, 0), ("place", 0, 1)] {
+        let spec = scripted::spec(name).unwrap();
+        let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+        env.set_episode_len(spec.episode_len);
+        let mut policy = scripted::make(name).unwrap();
+        for e in 0..6u64 {
+            env.reset(spec.conditions[0], 500 + e).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(e);
+            policy.reset(&env, &mut rng);
+            let (mut close, mut open) = (0, 0);
+            loop {
+                let a = policy.act(&env, &mut rng);
+                close += (a[GRIPPER_ACTION] < -0.5) as usize;
+                open += (a[GRIPPER_ACTION] > 0.5) as usize;
+                if env.step(&a).unwrap().truncated {
+                    break;
+                }
+            }
+            assert!(close <= want_close && open <= want_open, "{name} episode {e}: {close} close and {open} open commands");
+            if policy.succeeded(&env) {
+                assert_eq!((close, open), (want_close, want_open), "{name} episode {e} succeeded");
+            }
+        }
+    }
+}
