@@ -40,7 +40,31 @@ fn libtorch_lib_dir() -> PathBuf {
     fail("LIBTORCH is not set (.cargo/config.toml sets it to .libtorch)");
 }
 
+/// The commit the binary is built from (`COG_BUILD_COMMIT`, empty outside a git checkout), for
+/// the "code version" of every result: asking git at run time would name whatever the checkout
+/// holds by then, not what the running binary was built from.
+fn build_commit() {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let commit = git(&["rev-parse", "--short", "HEAD"]).unwrap_or_default();
+    println!("cargo:rustc-env=COG_BUILD_COMMIT={commit}");
+    // A commit moves HEAD or the branch it points to; rerun then (and only then).
+    if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
+        println!("cargo:rerun-if-changed={dir}/HEAD");
+        if let Some(r) = git(&["symbolic-ref", "-q", "HEAD"]) {
+            println!("cargo:rerun-if-changed={dir}/{r}");
+        }
+    }
+}
+
 fn main() {
+    build_commit();
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed=src/mujoco/wrapper.h");
     println!("cargo:rerun-if-env-changed=LIBTORCH");

@@ -492,16 +492,11 @@ fn short(c: &str) -> String {
     c.split('_').map(|w| &w[..w.len().min(4)]).collect::<Vec<_>>().join("_")
 }
 
+/// The package version and the commit this binary was built from (see `build.rs`).
 fn code_version() -> String {
-    let git = std::process::Command::new("git")
-        .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "--short", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
-    match git {
-        Some(g) => format!("cog {} ({g})", env!("CARGO_PKG_VERSION")),
-        None => format!("cog {}", env!("CARGO_PKG_VERSION")),
+    match env!("COG_BUILD_COMMIT") {
+        "" => format!("cog {}", env!("CARGO_PKG_VERSION")),
+        c => format!("cog {} ({c})", env!("CARGO_PKG_VERSION")),
     }
 }
 
