@@ -666,11 +666,7 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
             let mut line = format!("{name} data, {} episodes whose script {}:", eps.len(), if ok { "succeeded" } else { "failed" });
             for t in (0..t_max).step_by(2) {
                 let rows: Vec<usize> = eps.iter().map(|&e| ds.episode_range(e, true)).filter(|r| t < r.len()).map(|r| r.start + t).collect();
-                let obs: Vec<f32> = rows.iter().flat_map(|&i| ds.state(ds.obs_index[i] as usize).to_vec()).collect();
-                let act: Vec<f32> = rows.iter().flat_map(|&i| ds.actions[i * 8..(i + 1) * 8].to_vec()).collect();
-                let d = ds.meta.state_dim() as i64;
-                let o = Tensor::from_slice(&obs).view([-1, d]).to_device(l.device);
-                let a = Tensor::from_slice(&act).view([-1, 8]).to_device(l.device);
+                let (o, a) = transitions(ds, &rows, l.device);
                 let q_data = l.q_min(&o, &a).mean(tch::Kind::Float).double_value(&[]);
                 let q_pi = l.q_min(&o, &l.act_deterministic(&o)).mean(tch::Kind::Float).double_value(&[]);
                 let _ = write!(line, " t{t} {q_data:.1}/{q_pi:.1}");
@@ -684,13 +680,23 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
     Ok(s)
 }
 
+/// The observations and actions of transitions `rows` of a state dataset, as `[n, D]` and
+/// `[n, ACTION_DIM]` tensors on `device`.
+fn transitions(ds: &Dataset, rows: &[usize], device: tch::Device) -> (Tensor, Tensor) {
+    use crate::env::ACTION_DIM;
+    let obs: Vec<f32> = rows.iter().flat_map(|&i| ds.state(ds.obs_index[i] as usize).to_vec()).collect();
+    let act: Vec<f32> = rows.iter().flat_map(|&i| ds.actions[i * ACTION_DIM..(i + 1) * ACTION_DIM].to_vec()).collect();
+    let o = Tensor::from_slice(&obs).view([-1, ds.meta.state_dim() as i64]).to_device(device);
+    (o, Tensor::from_slice(&act).view([-1, ACTION_DIM as i64]).to_device(device))
+}
+
 /// The grasp's one decision, where the prior data's scripts close the gripper: prior states with
 /// the gripper (latched) open and the end-effector within 2 cm (horizontally) of the object, in
 /// bands of height above it. Per band: how often the data closes there, how often the learned
 /// deterministic policy would, and min Q of the data's action with its gripper command set to
 /// close (-0.75) and to open (+0.75), and at the policy's action as it is and with its gripper
-/// command set to close. `None` for a layout
-/// without an end-effector, gripper flag and object (`object_*` or the drawer's `target_*`).
+/// command set to close. `None` for a layout without an end-effector, gripper flag and object
+/// (`object_*` or the drawer's `target_*`).
 fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> Result<Option<String>> {
     use crate::env::{ACTION_DIM, GRIPPER_ACTION};
     use std::fmt::Write;
@@ -712,14 +718,10 @@ fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) ->
     let mut s = String::new();
     writeln!(s, "grasp decisions (prior data, gripper open, end-effector within 2 cm of the object in x-y), by height above it:")?;
     writeln!(s, "height | rows | data closes | policy closes | policy gripper | Q(a, close) | Q(a, open) | Q(pi) | Q(pi, close)")?;
-    let d = ds.meta.state_dim() as i64;
     for (k, rows) in bands.iter().enumerate().filter(|(_, r)| !r.is_empty()) {
-        let obs: Vec<f32> = rows.iter().flat_map(|&i| ds.state(ds.obs_index[i] as usize).to_vec()).collect();
-        let act: Vec<f32> = rows.iter().flat_map(|&i| ds.actions[i * ACTION_DIM..(i + 1) * ACTION_DIM].to_vec()).collect();
         let n = rows.len();
         let data_close = rows.iter().filter(|&&i| ds.actions[i * ACTION_DIM + GRIPPER_ACTION] < -0.5).count() as f64 / n as f64;
-        let o = Tensor::from_slice(&obs).view([-1, d]).to_device(l.device);
-        let a = Tensor::from_slice(&act).view([-1, ACTION_DIM as i64]).to_device(l.device);
+        let (o, a) = transitions(ds, rows, l.device);
         let with_grip = |a: &Tensor, v: f64| {
             let a = a.copy();
             let _ = a.narrow(1, GRIPPER_ACTION as i64, 1).fill_(v);
