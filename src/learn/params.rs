@@ -299,7 +299,7 @@ mod tests {
         assert_eq!(b.double_value(&[1]), 5.0);
         assert_eq!(p.flat.double_value(&[17]), 5.0);
         // Writing the buffer writes the parameters.
-        tch::no_grad(|| p.flat.shallow_clone().g_add_scalar_(1.0));
+        let _ = tch::no_grad(|| p.flat.shallow_clone().g_add_scalar_(1.0));
         assert_eq!(a.double_value(&[2, 0]), 4.0);
         assert_eq!(b.double_value(&[0]), 5.0);
         // Gradients flatten into the same layout, gaps zero.
