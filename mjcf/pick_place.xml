@@ -70,6 +70,15 @@
     <numeric name="object_half_height" data="0.0175"/>
     <!-- success: object centre within radius (xy) of tray_center and below max_z -->
     <numeric name="tray_success" data="0.05 0.06"/>
+    <!-- "object in gripper": where in the closed gripper the cube starts, as the scripted grasps
+         of the prior data leave it (the original starts this condition from states saved after
+         real grasps). Cube centre minus site ee, in the gripper's frame at waist 0 (m): along the
+         pads' plane (world x) and vertical, each as "mean std low high" (a normal draw clipped
+         to [low, high], the 5th-95th percentiles). Measured over the 719 successful grasps of
+         configs/pick_place_state.toml's prior data at their scripts' end; the test
+         tests/env.rs::held_cube_starts_where_scripted_grasps_leave_it re-measures it. -->
+    <numeric name="held_offset_along" data="0.0029 0.0065 -0.0080 0.0140"/>
+    <numeric name="held_offset_down" data="-0.0068 0.0055 -0.0163 0.0015"/>
   </custom>
 
   <keyframe>

@@ -48,7 +48,8 @@ fn pick_place_conditions_are_what_they_say() {
     let mut env = Environment::new(TaskKind::PickPlace, ObsMode::State).unwrap();
     env.reset("object_in_gripper", 1).unwrap();
     assert_eq!(ev(&env, "object_grasped"), 1.0, "both finger pads touch the object");
-    assert!(dist2(body(&env, "object"), ee(&env)) < 0.005);
+    // Where a scripted grasp would leave it: within the scene's held_offset_* bounds of site ee.
+    assert!(dist2(body(&env, "object"), ee(&env)) < 0.015);
     hold(&mut env, -1.0, 25); // one second holding still: the object stays in the gripper
     assert_eq!(ev(&env, "object_grasped"), 1.0);
     assert!(body(&env, "object")[2] > 0.12, "held object does not fall");

@@ -243,3 +243,61 @@ fn gripper_commands_only_where_the_latch_changes() {
         }
     }
 }
+
+/// The task data's "object in gripper" start is the prior's successful grasps' end: the cube's
+/// offset from site ee where the grasp scripts finish (arm back at neutral, waist 0) and where
+/// the condition's set-up puts it agree in mean (3 mm) and spread, and the set-up's cube stays
+/// held. (This is how the scene's `held_offset_*` numbers were measured, over the prior data.)
+#[test]
+fn held_cube_starts_where_scripted_grasps_leave_it() {
+    use cog::env::TaskKind;
+    let obj = |env: &Environment| env.sim.data.xpos(env.sim.model.body("object").unwrap());
+    let ee = |env: &Environment| env.sim.robot.ee_pos(&env.sim.data);
+    let stats = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt())
+    };
+    let spec = scripted::spec("grasp").unwrap();
+    let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+    env.set_episode_len(spec.episode_len);
+    let mut policy = scripted::make("grasp").unwrap();
+    let (mut along, mut down) = (vec![], vec![]);
+    for seed in 20_000..20_060u64 {
+        env.reset("object_on_table", seed).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+        policy.reset(&env, &mut rng);
+        while !policy.finished() {
+            let a = policy.act(&env, &mut rng);
+            if env.step(&a).unwrap().truncated {
+                break;
+            }
+        }
+        if policy.finished() && policy.succeeded(&env) {
+            let (o, e) = (obj(&env), ee(&env));
+            along.push(o[0] - e[0]);
+            down.push(o[2] - e[2]);
+        }
+    }
+    assert!(along.len() >= 30, "only {} of 60 grasps succeeded", along.len());
+    let mut env = Environment::new(TaskKind::PickPlace, ObsMode::State).unwrap();
+    let (mut s_along, mut s_down) = (vec![], vec![]);
+    for seed in 0..100u64 {
+        env.reset("object_in_gripper", seed).unwrap();
+        let (o, e) = (obj(&env), ee(&env));
+        let yaw = e[1].atan2(e[0]);
+        s_along.push((o[0] - e[0]) * yaw.cos() + (o[1] - e[1]) * yaw.sin());
+        s_down.push(o[2] - e[2]);
+        if seed < 10 {
+            for _ in 0..25 {
+                env.step(&[0.0; 8]).unwrap();
+            }
+            assert!(obj(&env)[2] > 0.12, "seed {seed}: the held cube fell");
+        }
+    }
+    for (name, real, set) in [("along", &along, &s_along), ("down", &down, &s_down)] {
+        let ((rm, rs), (sm, ss)) = (stats(real), stats(set));
+        println!("{name}: grasps {:.1} ± {:.1} mm ({} grasps), set-up {:.1} ± {:.1} mm", rm * 1e3, rs * 1e3, real.len(), sm * 1e3, ss * 1e3);
+        assert!((rm - sm).abs() < 0.003, "{name}: grasps leave the cube at {rm:.4} m, the set-up puts it at {sm:.4} m");
+        assert!(ss > 0.5 * rs && ss < 1.5 * rs, "{name}: spread {ss:.4} m against the grasps' {rs:.4} m");
+    }
+}

@@ -23,10 +23,23 @@ pub struct PickPlace {
     table_low: [f64; 2],
     table_high: [f64; 2],
     half_height: f64,
+    /// `held_offset_along` / `held_offset_down` of the scene: (mean, std, low, high) each.
+    held_along: [f64; 4],
+    held_down: [f64; 4],
 }
 
 pub(super) fn pair(v: &[f64], name: &str, source: &str) -> Result<[f64; 2]> {
     v.try_into().map_err(|_| anyhow!("{source}: custom numeric '{name}' must have 2 numbers, has {}", v.len()))
+}
+
+fn quad(v: &[f64], name: &str, source: &str) -> Result<[f64; 4]> {
+    v.try_into().map_err(|_| anyhow!("{source}: custom numeric '{name}' must have 4 numbers (mean std low high), has {}", v.len()))
+}
+
+/// A normal draw with (mean, std), clipped to [low, high].
+fn clipped_normal(rng: &mut ChaCha8Rng, [mean, std, low, high]: [f64; 4]) -> f64 {
+    let z: f64 = rng.sample(rand_distr::StandardNormal);
+    (mean + std * z).clamp(low, high)
 }
 
 pub(super) fn yaw_quat(yaw: f64) -> [f64; 4] {
@@ -49,6 +62,8 @@ impl PickPlace {
             table_low: pair(m.numeric("object_on_table_low")?, "object_on_table_low", src)?,
             table_high: pair(m.numeric("object_on_table_high")?, "object_on_table_high", src)?,
             half_height: m.numeric("object_half_height")?[0],
+            held_along: quad(m.numeric("held_offset_along")?, "held_offset_along", src)?,
+            held_down: quad(m.numeric("held_offset_down")?, "held_offset_down", src)?,
         })
     }
 
@@ -68,7 +83,9 @@ impl Task for PickPlace {
         match TaskKind::PickPlace.conditions()[condition] {
             "object_in_gripper" => {
                 // The keyframe holds the fingers' resting opening on the object; turn the whole
-                // arm (and the object with it) by a random waist angle.
+                // arm (and the object with it) by a random waist angle, and put the cube where
+                // in the gripper a scripted grasp leaves it (the scene's held_offset_*), so that
+                // the task's start states are the prior's successful grasps' end states.
                 sim.reset_to("object_in_gripper")?;
                 let fingers = sim.robot.finger_opening(&sim.data);
                 let mut q = sim.robot.neutral;
@@ -77,7 +94,10 @@ impl Task for PickPlace {
                 sim.robot.set_arm(&mut sim.data, &q, Gripper::Closed);
                 sim.robot.set_fingers(&mut sim.data, fingers);
                 let ee = sim.robot.ee_pos(&sim.data);
-                sim.set_free_body("object_free", ee, yaw_quat(yaw))?;
+                let along = clipped_normal(rng, self.held_along);
+                let down = clipped_normal(rng, self.held_down);
+                let pos = [ee[0] + along * yaw.cos(), ee[1] + along * yaw.sin(), ee[2] + down];
+                sim.set_free_body("object_free", pos, yaw_quat(yaw))?;
             }
             "object_on_table" => {
                 sim.reset_to("neutral")?;

@@ -61,7 +61,8 @@ pub const NAMES: &[&str] = &[
 /// experiment's dataset key: raise it whenever a change makes the same seed collect different
 /// data, so that `run-experiment` does not reuse a dataset collected by the old code.
 /// 2: gripper commands only where they change the latch (`motion::grip_command`).
-pub const SCRIPTS_VERSION: u32 = 2;
+/// 3: pick-place's "object in gripper" starts the cube where scripted grasps leave it.
+pub const SCRIPTS_VERSION: u32 = 3;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data
