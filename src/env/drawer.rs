@@ -2,7 +2,7 @@
 //! novel conditions: closed, closed with the open top drawer covering its handle (blocked 1), and
 //! closed with a bottle standing in front of it (blocked 2).
 
-use super::pick_place::{pair, yaw_quat};
+use super::pick_place::{numbers, yaw_quat};
 use super::task::{Task, TaskKind};
 use super::Sim;
 use anyhow::{anyhow, Result};
@@ -59,7 +59,7 @@ impl Drawer {
         let target = m.body("target_object")?;
         let obstruction = m.body("obstruction")?;
         let distractors = [m.body("distractor_0")?, m.body("distractor_1")?];
-        let [success_z, success_dist] = pair(m.numeric("drawer_success")?, "drawer_success", src)?;
+        let [success_z, success_dist] = numbers(m.numeric("drawer_success")?, "drawer_success", src)?;
         let open_distance = m.numeric("drawer_open_distance")?[0];
         let blocking = triple(m.numeric("obstruction_blocking")?, "obstruction_blocking", src)?;
         // The sweep: across the cabinet's width, from its front out to where the open handle is.
@@ -82,11 +82,11 @@ impl Drawer {
             open_distance,
             target_offset: triple(m.numeric("target_object_in_drawer")?, "target_object_in_drawer", src)?,
             blocking,
-            parked_low: pair(m.numeric("obstruction_parked_low")?, "obstruction_parked_low", src)?,
-            parked_high: pair(m.numeric("obstruction_parked_high")?, "obstruction_parked_high", src)?,
-            distractor_low: pair(m.numeric("distractor_region_low")?, "distractor_region_low", src)?,
-            distractor_high: pair(m.numeric("distractor_region_high")?, "distractor_region_high", src)?,
-            distractor_z: pair(m.numeric("distractor_half_height")?, "distractor_half_height", src)?,
+            parked_low: numbers(m.numeric("obstruction_parked_low")?, "obstruction_parked_low", src)?,
+            parked_high: numbers(m.numeric("obstruction_parked_high")?, "obstruction_parked_high", src)?,
+            distractor_low: numbers(m.numeric("distractor_region_low")?, "distractor_region_low", src)?,
+            distractor_high: numbers(m.numeric("distractor_region_high")?, "distractor_region_high", src)?,
+            distractor_z: numbers(m.numeric("distractor_half_height")?, "distractor_half_height", src)?,
             success_z,
             success_dist,
             path_low: [front[0] - half_width - PATH_MARGIN, handle[1] - open_distance - PATH_MARGIN],

@@ -28,12 +28,9 @@ pub struct PickPlace {
     held_down: [f64; 4],
 }
 
-pub(super) fn pair(v: &[f64], name: &str, source: &str) -> Result<[f64; 2]> {
-    v.try_into().map_err(|_| anyhow!("{source}: custom numeric '{name}' must have 2 numbers, has {}", v.len()))
-}
-
-fn quad(v: &[f64], name: &str, source: &str) -> Result<[f64; 4]> {
-    v.try_into().map_err(|_| anyhow!("{source}: custom numeric '{name}' must have 4 numbers (mean std low high), has {}", v.len()))
+/// A custom numeric of exactly `N` numbers, or an error naming the scene file and the numeric.
+pub(super) fn numbers<const N: usize>(v: &[f64], name: &str, source: &str) -> Result<[f64; N]> {
+    v.try_into().map_err(|_| anyhow!("{source}: custom numeric '{name}' must have {N} numbers, has {}", v.len()))
 }
 
 /// A normal draw with (mean, std), clipped to [low, high].
@@ -51,7 +48,7 @@ impl PickPlace {
         let m = &sim.model;
         let src = m.source();
         let object = m.body("object")?;
-        let [tray_radius, tray_max_z] = pair(m.numeric("tray_success")?, "tray_success", src)?;
+        let [tray_radius, tray_max_z] = numbers(m.numeric("tray_success")?, "tray_success", src)?;
         Ok(PickPlace {
             object,
             object_geoms: sim.body_geoms(object),
@@ -59,11 +56,11 @@ impl PickPlace {
             tray: m.site("tray_center")?,
             tray_radius,
             tray_max_z,
-            table_low: pair(m.numeric("object_on_table_low")?, "object_on_table_low", src)?,
-            table_high: pair(m.numeric("object_on_table_high")?, "object_on_table_high", src)?,
+            table_low: numbers(m.numeric("object_on_table_low")?, "object_on_table_low", src)?,
+            table_high: numbers(m.numeric("object_on_table_high")?, "object_on_table_high", src)?,
             half_height: m.numeric("object_half_height")?[0],
-            held_along: quad(m.numeric("held_offset_along")?, "held_offset_along", src)?,
-            held_down: quad(m.numeric("held_offset_down")?, "held_offset_down", src)?,
+            held_along: numbers(m.numeric("held_offset_along")?, "held_offset_along", src)?,
+            held_down: numbers(m.numeric("held_offset_down")?, "held_offset_down", src)?,
         })
     }
 
