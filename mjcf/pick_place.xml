@@ -75,8 +75,9 @@
          real grasps). Cube centre minus site ee, in the gripper's frame at waist 0 (m): along the
          pads' plane (world x) and vertical, each as "mean std low high" (a normal draw clipped
          to [low, high], the 5th-95th percentiles). Measured over the 719 successful grasps of
-         configs/pick_place_state.toml's prior data at their scripts' end; the test
-         tests/env.rs::held_cube_starts_where_scripted_grasps_leave_it re-measures it. -->
+         configs/pick_place_state.toml's prior data at their scripts' end by
+         scripts/held_offset.py; tests/scripted.rs::held_cube_starts_where_scripted_grasps_leave_it
+         checks it against scripted grasps. -->
     <numeric name="held_offset_along" data="0.0029 0.0065 -0.0080 0.0140"/>
     <numeric name="held_offset_down" data="-0.0068 0.0055 -0.0163 0.0015"/>
   </custom>

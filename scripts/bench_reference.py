@@ -105,15 +105,6 @@ class Policy(nn.Module):
         logp = logp - torch.log(1 - a * a + 1e-6).sum(1, keepdim=True)
         return a, logp
 
-    def log_prob(self, obs, act):
-        h = self.enc(obs) if self.enc is not None else obs
-        h = self.trunk(h)
-        mean, log_std = self.mean(h), self.log_std(h).clamp(-5, 2)
-        a = act.clamp(-0.999999, 0.999999)
-        u = torch.atanh(a)
-        logp = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - 0.9189385332).sum(1, keepdim=True)
-        return logp - torch.log(1 - a * a + 1e-6).sum(1, keepdim=True)
-
 
 class Trainer:
     def __init__(self, pixels):
@@ -140,7 +131,7 @@ class Trainer:
 
         q1_pred, q2_pred = self.q1(obs, act), self.q2(obs, act)
         next_a, _ = self.pi(next_obs)
-        curr_a, curr_logp = self.pi(obs)
+        self.pi(obs)  # the original draws this sample too and never uses it (its cost is the point)
         target = torch.min(self.t1(next_obs, next_a), self.t2(next_obs, next_a))
         y = (rew + (1.0 - done) * 0.99 * target).detach()
         q1_loss, q2_loss = self.mse(q1_pred, y), self.mse(q2_pred, y)
@@ -176,7 +167,6 @@ class Trainer:
             for q, t in ((self.q1, self.t1), (self.q2, self.t2)):
                 for p, tp in zip(q.parameters(), t.parameters()):
                     tp.data.copy_(tp.data * (1 - 0.005) + p.data * 0.005)
-        del curr_a, curr_logp
 
 
 def main():
