@@ -343,3 +343,16 @@ fn state_inputs_are_standardised_by_the_training_data_and_the_policy_file_keeps_
     let c = Vec::<f32>::try_from(bc_raw.act_deterministic(&obs).view([-1])).unwrap();
     assert_ne!(a, c, "same seed, same weights: only the standardisation differs");
 }
+
+#[test]
+fn bounded_targets_span_the_returns_the_mapped_rewards_allow() {
+    use cog::experiment::config::Loaded;
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("tiny.toml");
+    let plain = Loaded::from_text(&tiny_config(dir.path(), "\"cog\"", "bound_targets = true"), &p).unwrap();
+    let (lo, hi) = plain.return_range(0.95);
+    assert!(lo == 0.0 && (hi - 20.0).abs() < 1e-9, "0/1 rewards at γ 0.95: [{lo}, {hi}]");
+    let mapped = Loaded::from_text(&tiny_config(dir.path(), "\"cog\"", "bound_targets = true\nreward_scale = 6.0\nreward_shift = 4.0"), &p).unwrap();
+    let (lo, hi) = mapped.return_range(0.9);
+    assert!((lo - 4.0).abs() < 1e-9 && (hi - 100.0).abs() < 1e-9, "rewards 4 or 10 at γ 0.9: [{lo}, {hi}]");
+}

@@ -44,3 +44,29 @@ fn cql_term_lowers_out_of_data_actions() {
     assert!((s_in - 1.0).abs() < 0.2, "SAC fits r = 1 on the data: {s_in}");
     assert!(c_in - c_out > (s_in - s_out) + 0.5, "the gap should come from the CQL term");
 }
+
+/// `target_bounds` clamps the backup's next-state value: one state that leads to itself with
+/// reward 1 at γ 0.5 has Q = 2; with the next-state value clamped to [0, 1] the fixed point is
+/// Q = 1 + 0.5·1 = 1.5, whatever the policy's actions are valued at (CQL α 0: the backup alone).
+#[test]
+fn bounded_targets_clamp_the_backup() {
+    cog::device::set_torch_threads(1);
+    let net = NetConfig::State { obs_dim: 1, hidden: vec![32, 32], norm: None };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let n = Normal::new(0.3f32, 0.1).unwrap();
+    let mut d = InMemory::new_state(1, 1);
+    for _ in 0..1000 {
+        d.push_state(&[0.0], &[n.sample(&mut rng).clamp(-0.95, 0.95)], 1.0, &[0.0], false).unwrap();
+    }
+    let cfg = |bounds| CqlConfig { net: net.clone(), act_dim: 1, seed: 2, discount: 0.5, tau: 0.05, cql_alpha: 0.0, bc_warmstart_steps: 0, target_bounds: bounds, ..Default::default() };
+    let mut bounded = Cql::new(&cfg(Some((0.0, 1.0)))).unwrap();
+    let mut free = Cql::new(&cfg(None)).unwrap();
+    for _ in 0..800 {
+        bounded.train_step(&mut d).unwrap();
+        free.train_step(&mut d).unwrap();
+    }
+    let (b, f) = (q_at(&bounded, 0.3), q_at(&free, 0.3));
+    eprintln!("Q(0.3): bounded {b:.3}, free {f:.3}");
+    assert!((b - 1.5).abs() < 0.15, "bounded backup's fixed point is 1.5: {b}");
+    assert!(f > 1.8, "the unbounded backup goes on towards 2: {f}");
+}

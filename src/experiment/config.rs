@@ -148,6 +148,9 @@ pub struct LearnerConfig {
     /// success is always the environment's own.
     pub reward_scale: Option<f32>,
     pub reward_shift: Option<f32>,
+    /// Clamp the Q-learners' backup values to the range of discounted returns the (mapped) 0/1
+    /// rewards allow, [min r, max r]/(1 − γ) (default false, as the paper; see `CqlConfig`).
+    pub bound_targets: Option<bool>,
     /// Hidden widths of the state MLPs.
     pub hidden: Option<Vec<i64>>,
     /// Random-crop augmentation of the image network.
@@ -332,6 +335,17 @@ impl Loaded {
     pub fn reward_map(&self) -> (f32, f32) {
         let l = &self.config.learner;
         (l.reward_scale.unwrap_or(1.0), l.reward_shift.unwrap_or(0.0))
+    }
+
+    /// The discounted returns the learners' rewards allow: every reward is `shift` or
+    /// `scale + shift`, so the sum over an episode of any length lies in [min, max]/(1 − γ)
+    /// (or in [min, max] itself when that is wider, for a one-step episode).
+    pub fn return_range(&self, discount: f64) -> (f64, f64) {
+        let (scale, shift) = self.reward_map();
+        let (a, b) = (shift as f64, (scale + shift) as f64);
+        let (lo, hi) = (a.min(b), a.max(b));
+        let h = 1.0 / (1.0 - discount);
+        ((lo * h).min(lo), (hi * h).max(hi))
     }
 
     /// Whether training uses (prior, task) episodes only up to where their scripts ended.

@@ -220,6 +220,9 @@ fn make_learner(loaded: &Loaded, method: Method, phase: usize, seed: u64, obs_di
             if l.target_entropy.is_some() {
                 $c.target_entropy = l.target_entropy;
             }
+            if l.bound_targets == Some(true) {
+                $c.target_bounds = Some(loaded.return_range($c.discount));
+            }
         }};
     }
     match (method, phase) {
@@ -674,8 +677,11 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
             writeln!(s, "{line}")?;
         }
     }
-    if let Some(section) = grasp_decisions(&l, &prior)? {
-        s.push_str(&section);
+    // The drawer's prior never grasps the target: its grasps are in the task data.
+    for (name, ds) in [("prior", &prior), ("task", &task)] {
+        if let Some(section) = grasp_decisions(&l, ds, name)? {
+            s.push_str(&section);
+        }
     }
     Ok(s)
 }
@@ -690,14 +696,14 @@ fn transitions(ds: &Dataset, rows: &[usize], device: tch::Device) -> (Tensor, Te
     (o, Tensor::from_slice(&act).view([-1, ACTION_DIM as i64]).to_device(device))
 }
 
-/// The grasp's one decision, where the prior data's scripts close the gripper: prior states with
+/// The grasp's one decision, where a dataset's scripts close the gripper: states with
 /// the gripper (latched) open and the end-effector within 2 cm (horizontally) of the object, in
 /// bands of height above it. Per band: how often the data closes there, how often the learned
 /// deterministic policy would, and min Q of the data's action with its gripper command set to
 /// close (-0.75) and to open (+0.75), and at the policy's action as it is and with its gripper
 /// command set to close. `None` for a layout without an end-effector, gripper flag and object
-/// (`object_*` or the drawer's `target_*`).
-fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> Result<Option<String>> {
+/// (`object_*` or the drawer's `target_*`), or with no such states in `ds`.
+fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset, name: &str) -> Result<Option<String>> {
     use crate::env::{ACTION_DIM, GRIPPER_ACTION};
     use std::fmt::Write;
     let layout = &ds.meta.observation_layout;
@@ -715,9 +721,14 @@ fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) ->
             bands[(dz / BAND) as usize].push(i);
         }
     }
+    if bands.iter().all(|r| r.is_empty()) {
+        return Ok(None);
+    }
     let mut s = String::new();
-    writeln!(s, "grasp decisions (prior data, gripper open, end-effector within 2 cm of the object in x-y), by height above it:")?;
+    writeln!(s, "grasp decisions ({name} data, gripper open, end-effector within 2 cm of the object in x-y), by height above it:")?;
     writeln!(s, "height | rows | data closes | policy closes | policy gripper | Q(a, close) | Q(a, open) | Q(pi) | Q(pi, close)")?;
+    const SWEEP: [f64; 11] = [-1.0, -0.8, -0.6, -0.4, -0.2, 0.0, 0.2, 0.4, 0.6, 0.8, 1.0];
+    let mut sweeps = Vec::new();
     for (k, rows) in bands.iter().enumerate().filter(|(_, r)| !r.is_empty()) {
         let n = rows.len();
         let data_close = rows.iter().filter(|&&i| ds.actions[i * ACTION_DIM + GRIPPER_ACTION] < -0.5).count() as f64 / n as f64;
@@ -741,6 +752,21 @@ fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) ->
             with_grip(&a, 0.75),
             with_grip(&pi, -0.75)
         )?;
+        sweeps.push(SWEEP.iter().map(|&v| with_grip(&pi, v)).collect::<Vec<f64>>());
+    }
+    // The policy's action with its gripper command swept across [-1, 1]: where the deterministic
+    // actor sits between "keep" (0) and "close" (< -0.5), and whether a valley lies between them.
+    let _ = write!(s, "Q(pi with gripper g), per band, g =");
+    for v in SWEEP {
+        let _ = write!(s, " {v:+.1}");
+    }
+    s.push('\n');
+    for (k, row) in bands.iter().enumerate().filter(|(_, r)| !r.is_empty()).map(|(k, _)| k).zip(sweeps) {
+        let _ = write!(s, "{:.1}-{:.1} cm |", k as f32 * BAND * 100.0, (k + 1) as f32 * BAND * 100.0);
+        for q in row {
+            let _ = write!(s, " {q:.2}");
+        }
+        s.push('\n');
     }
     Ok(Some(s))
 }

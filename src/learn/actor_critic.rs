@@ -37,6 +37,10 @@ pub struct AcSettings {
     /// Subtract α·log π(a′|s′) in the backup (SAC); CQL(H) as run for COG does not (Appendix A.3).
     pub backup_entropy: bool,
     pub bc_warmstart_steps: u64,
+    /// Clamp the backup's next-state value min_j Q̄_j(s′, a′) to `[lo, hi]` (the return range the
+    /// rewards allow); `None`: unclamped, as the paper. Not in the paper: see `CqlConfig`.
+    #[serde(default)]
+    pub target_bounds: Option<(f64, f64)>,
 }
 
 /// Scalars logged per gradient step.
@@ -179,6 +183,9 @@ impl ActorCritic {
             let mut v = q1n.minimum(&q2n);
             if s.backup_entropy {
                 v -= &alpha * &logp_next_backup;
+            }
+            if let Some((lo, hi)) = s.target_bounds {
+                v = v.clamp(lo, hi);
             }
             &batch.reward + (1.0 - &batch.done) * s.discount * v
         });

@@ -37,6 +37,11 @@ pub struct CqlConfig {
     pub bc_warmstart_steps: u64,
     /// false: CQL(H) has no −α log π term in the backup (Appendix A.3; `deterministic_backup=True`).
     pub backup_entropy: bool,
+    /// `None` (the paper). `Some((lo, hi))` clamps the backup's next-state value to the range of
+    /// returns the rewards allow, e.g. (0, 1/(1−γ)) for 0/1 rewards — not in the paper or the
+    /// original code: added because CQL's Q diverged on the drawer's state data at CPU scale
+    /// (results/README.md, attempt "drawer, bounded targets").
+    pub target_bounds: Option<(f64, f64)>,
 }
 
 impl Default for CqlConfig {
@@ -55,6 +60,7 @@ impl Default for CqlConfig {
             cql_alpha: 1.0,
             bc_warmstart_steps: 10_000,
             backup_entropy: false,
+            target_bounds: None,
         }
     }
 }
@@ -74,6 +80,7 @@ impl CqlConfig {
             cql_alpha: Some(self.cql_alpha),
             backup_entropy: self.backup_entropy,
             bc_warmstart_steps: self.bc_warmstart_steps,
+            target_bounds: self.target_bounds,
         }
     }
 }

@@ -34,6 +34,9 @@ pub struct SacConfig {
     pub backup_entropy: bool,
     /// 0: plain SAC has no BC warm start.
     pub bc_warmstart_steps: u64,
+    /// `None` (standard SAC); see `CqlConfig::target_bounds`. With the entropy backup the true
+    /// soft values can leave the reward-only range, so a clamp there is approximate.
+    pub target_bounds: Option<(f64, f64)>,
 }
 
 impl Default for SacConfig {
@@ -51,6 +54,7 @@ impl Default for SacConfig {
             target_entropy: None,
             backup_entropy: true,
             bc_warmstart_steps: 0,
+            target_bounds: None,
         }
     }
 }
@@ -70,6 +74,7 @@ impl SacConfig {
             cql_alpha: None,
             backup_entropy: self.backup_entropy,
             bc_warmstart_steps: self.bc_warmstart_steps,
+            target_bounds: self.target_bounds,
         }
     }
 }
