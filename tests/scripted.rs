@@ -301,3 +301,35 @@ fn held_cube_starts_where_scripted_grasps_leave_it() {
         assert!(ss > 0.5 * rs && ss < 1.5 * rs, "{name}: spread {ss:.4} m against the grasps' {rs:.4} m");
     }
 }
+
+/// Every drawer skill ends with the arm back at its neutral joint pose — the wrist's 90° turn
+/// included — so that a skill's last state is the state the next skill (and the task data) starts
+/// from. With 8 neutral steps the drawer skills stopped ~28° short at the wrist.
+#[test]
+fn drawer_skills_end_back_at_neutral() {
+    let mut short = Vec::new();
+    for name in ["drawer_open", "drawer_close", "top_drawer_close", "move_obstruction"] {
+        let spec = scripted::spec(name).unwrap();
+        let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+        env.set_episode_len(spec.episode_len);
+        let mut policy = scripted::make(name).unwrap();
+        for k in 0..3u64 {
+            let seed = 30_000 + k;
+            env.reset(spec.conditions[k as usize % spec.conditions.len()], seed).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+            policy.reset(&env, &mut rng);
+            while !policy.finished() {
+                let a = policy.act(&env, &mut rng);
+                if env.step(&a).unwrap().truncated {
+                    break;
+                }
+            }
+            let (q, home) = (env.sim.robot.arm_qpos(&env.sim.data), env.sim.robot.neutral);
+            let err = (0..6).map(|j| (q[j] - home[j]).abs()).fold(0.0, f64::max);
+            if !policy.finished() || err > 0.05 {
+                short.push(format!("{name} seed {seed}: finished {}, largest joint error {err:.3} rad", policy.finished()));
+            }
+        }
+    }
+    assert!(short.is_empty(), "skills that did not end at neutral: {short:#?}");
+}

@@ -10,7 +10,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::FRAC_PI_2;
 
-/// Steps of "neutral" between two skills of one plan.
+/// Most steps of "neutral" between two skills of one plan (a full return here as well would run
+/// close-top-then-open-bottom past the episode's 80 steps in most episodes).
 const BETWEEN_STEPS: usize = 8;
 /// Fingers' opening axis along x (yaw +90°): the closed fingers lie along the bar handle.
 const ALONG_X: f64 = FRAC_PI_2;

@@ -112,9 +112,12 @@ pub fn resolve(env: &Environment, p: &Point, anchor: [f64; 3]) -> [f64; 3] {
     out
 }
 
-/// Steps of the neutral action that end every plan: enough for the servos to bring the arm back
-/// to its neutral pose from anywhere in the workspace (about 0.3 s).
-pub const NEUTRAL_RETURN_STEPS: usize = 8;
+/// Most steps of the neutral action that end every plan; the return stops as soon as every
+/// joint is within `NEUTRAL_TOLERANCE` of neutral. Full returns take 3–8 steps after a grasp and
+/// 10–17 after the drawer's skills, whose wrist turns 90° (8 cut those short, leaving the gripper
+/// ~28° off its neutral orientation, so the drawer prior's skill ends were not the task's starts:
+/// results/README.md, attempt "drawer, full returns").
+pub const NEUTRAL_RETURN_STEPS: usize = 30;
 /// Joint-angle error (rad) below which the arm counts as back at neutral.
 const NEUTRAL_TOLERANCE: f64 = 0.03;
 
