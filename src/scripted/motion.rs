@@ -112,12 +112,20 @@ pub fn resolve(env: &Environment, p: &Point, anchor: [f64; 3]) -> [f64; 3] {
     out
 }
 
-/// Most steps of the neutral action that end every plan; the return stops as soon as every
-/// joint is within `NEUTRAL_TOLERANCE` of neutral. Full returns take 3–8 steps after a grasp and
-/// 10–17 after the drawer's skills, whose wrist turns 90° (8 cut those short, leaving the gripper
-/// ~28° off its neutral orientation, so the drawer prior's skill ends were not the task's starts:
-/// results/README.md, attempt "drawer, full returns").
+/// Most steps of the return to neutral that ends every plan: "press neutral" for up to
+/// `NEUTRAL_PRESS_STEPS` (the servos bring every joint back within 3–8 steps, except the wrist
+/// after the drawer's skills, which turn it 90°), then, if the arm is not yet there, turn the
+/// gripper back to its neutral yaw with ordinary rotation commands, holding the position. The
+/// neutral action alone needs 10–17 steps for the wrist: cutting it at 8 left the gripper ~28° off
+/// its neutral orientation, so the drawer prior's skill ends were not the task's starts; pressing it
+/// all the way filled the states next to neutral with "press neutral", where that action does
+/// nothing, and the BC-initialised actor kept pressing it at the task's start (results/README.md,
+/// attempts "drawer, full returns" and "drawer, settle").
 pub const NEUTRAL_RETURN_STEPS: usize = 30;
+/// Steps of "press neutral" at most, before the yaw settle.
+pub const NEUTRAL_PRESS_STEPS: usize = 8;
+/// Yaw error (rad) below which the settle ends.
+const SETTLE_YAW_TOLERANCE: f64 = 0.03;
 /// Joint-angle error (rad) below which the arm counts as back at neutral.
 const NEUTRAL_TOLERANCE: f64 = 0.03;
 
@@ -196,13 +204,22 @@ impl Plan {
                     let q = env.sim.robot.arm_qpos(&env.sim.data);
                     let home = env.sim.robot.neutral;
                     let there = (0..6).all(|j| (q[j] - home[j]).abs() < NEUTRAL_TOLERANCE);
-                    if self.t >= steps || (self.t > 0 && there) {
+                    let settled = self.t > NEUTRAL_PRESS_STEPS.min(steps) && wrap(0.0 - rpy[2]).abs() < SETTLE_YAW_TOLERANCE;
+                    if self.t >= steps || (self.t > 0 && there) || settled {
                         self.advance(env);
                         continue;
                     }
                     self.yaw = 0.0;
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
-                    cmd[7] = 1.0;
+                    if self.t < NEUTRAL_PRESS_STEPS {
+                        cmd[7] = 1.0;
+                        // Where the settle holds the end-effector: where the presses leave it.
+                        self.anchor = p;
+                    } else {
+                        for k in 0..3 {
+                            cmd[k] = (GAIN * (self.anchor[k] - p[k]) / TRANSLATION_SCALE).clamp(-1.0, 1.0);
+                        }
+                    }
                 }
             }
             break;
