@@ -40,7 +40,7 @@ pub struct CqlConfig {
     /// `None` (the paper). `Some((lo, hi))` clamps the backup's next-state value to the range of
     /// returns the rewards allow, e.g. (0, 1/(1−γ)) for 0/1 rewards — not in the paper or the
     /// original code: added because CQL's Q diverged on the drawer's state data at CPU scale
-    /// (results/README.md, attempt "drawer, bounded targets").
+    /// (results/README.md, attempt "drawer, bounded").
     pub target_bounds: Option<(f64, f64)>,
 }
 
