@@ -681,9 +681,9 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
     let starts: Vec<usize> = (0..task.meta.episodes).map(|e| task.episode_range(e, true).start).collect();
     let (o, a) = transitions(&task, &starts, l.device);
     let pi = l.act_deterministic(&o);
-    let mean = |t: &Tensor| Vec::<f64>::try_from(t.mean_dim(0, false, tch::Kind::Double)).unwrap_or_default();
-    let fmt = |v: Vec<f64>| v.iter().map(|x| format!("{x:+.2}")).collect::<Vec<_>>().join(" ");
-    writeln!(s, "task data's first states: mean data action {}, mean policy action {}", fmt(mean(&a)), fmt(mean(&pi)))?;
+    let (a_mean, pi_mean) = (Vec::<f64>::try_from(a.mean_dim(0, false, tch::Kind::Double))?, Vec::<f64>::try_from(pi.mean_dim(0, false, tch::Kind::Double))?);
+    let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:+.2}")).collect::<Vec<_>>().join(" ");
+    writeln!(s, "task data's first states: mean data action {}, mean policy action {}", fmt(&a_mean), fmt(&pi_mean))?;
     // The drawer's prior never grasps the target: its grasps are in the task data.
     for (name, ds) in [("prior", &prior), ("task", &task)] {
         if let Some(section) = grasp_decisions(&l, ds, name)? {

@@ -63,7 +63,8 @@ pub const NAMES: &[&str] = &[
 /// 2: gripper commands only where they change the latch (`motion::grip_command`).
 /// 3: pick-place's "object in gripper" starts the cube where scripted grasps leave it.
 /// 4: the final return to neutral runs until the arm is there (up to 30 steps, was 8).
-/// 5: ... pressing "neutral" for at most 8 of them, then turning the wrist back with rotation commands.
+/// 5: the return presses "neutral" for at most 8 steps, then turns the wrist back with rotation
+///    commands (30 steps in all at most).
 pub const SCRIPTS_VERSION: u32 = 5;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
