@@ -10,13 +10,15 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use tch::Tensor;
 
-fn data() -> InMemory {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let n = Normal::new(0.3f32, 0.1).unwrap();
+/// `n` transitions of the one-state bandit: reward 1, actions near 0.3, next state the same
+/// state, terminal or not.
+fn data(seed: u64, n: usize, done: bool) -> InMemory {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let normal = Normal::new(0.3f32, 0.1).unwrap();
     let mut buf = InMemory::new_state(1, 1);
-    for _ in 0..2000 {
-        let a = n.sample(&mut rng).clamp(-0.95, 0.95);
-        buf.push_state(&[0.0], &[a], 1.0, &[0.0], true).unwrap();
+    for _ in 0..n {
+        let a = normal.sample(&mut rng).clamp(-0.95, 0.95);
+        buf.push_state(&[0.0], &[a], 1.0, &[0.0], done).unwrap();
     }
     buf
 }
@@ -29,7 +31,7 @@ fn q_at(l: &cog::learn::actor_critic::ActorCritic, a: f32) -> f64 {
 fn cql_term_lowers_out_of_data_actions() {
     cog::device::set_torch_threads(1);
     let net = NetConfig::State { obs_dim: 1, hidden: vec![64, 64], norm: None };
-    let mut d = data();
+    let mut d = data(3, 2000, true);
     let mut cql = Cql::new(&CqlConfig { net: net.clone(), act_dim: 1, seed: 5, bc_warmstart_steps: 0, ..Default::default() }).unwrap();
     let mut sac = Sac::new(&SacConfig { net, act_dim: 1, seed: 5, ..Default::default() }).unwrap();
     for _ in 0..1500 {
@@ -52,12 +54,7 @@ fn cql_term_lowers_out_of_data_actions() {
 fn bounded_targets_clamp_the_backup() {
     cog::device::set_torch_threads(1);
     let net = NetConfig::State { obs_dim: 1, hidden: vec![32, 32], norm: None };
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
-    let n = Normal::new(0.3f32, 0.1).unwrap();
-    let mut d = InMemory::new_state(1, 1);
-    for _ in 0..1000 {
-        d.push_state(&[0.0], &[n.sample(&mut rng).clamp(-0.95, 0.95)], 1.0, &[0.0], false).unwrap();
-    }
+    let mut d = data(4, 1000, false);
     let cfg = |bounds| CqlConfig { net: net.clone(), act_dim: 1, seed: 2, discount: 0.5, tau: 0.05, cql_alpha: 0.0, bc_warmstart_steps: 0, target_bounds: bounds, ..Default::default() };
     let mut bounded = Cql::new(&cfg(Some((0.0, 1.0)))).unwrap();
     let mut free = Cql::new(&cfg(None)).unwrap();

@@ -248,6 +248,19 @@ fn gripper_commands_only_where_the_latch_changes() {
 /// offset from site ee where the grasp scripts finish (arm back at neutral, waist 0) and where
 /// the condition's set-up puts it agree in mean (3 mm) and spread, and the set-up's cube stays
 /// held. (This is how the scene's `held_offset_*` numbers were measured, over the prior data.)
+/// Runs `policy` from the episode `env` was just reset to until its script ends (or the episode
+/// is truncated), with the collection's policy seed for `seed`.
+fn run_script(env: &mut Environment, policy: &mut dyn scripted::Policy, seed: u64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    policy.reset(env, &mut rng);
+    while !policy.finished() {
+        let a = policy.act(env, &mut rng);
+        if env.step(&a).unwrap().truncated {
+            break;
+        }
+    }
+}
+
 #[test]
 fn held_cube_starts_where_scripted_grasps_leave_it() {
     use cog::env::TaskKind;
@@ -264,14 +277,7 @@ fn held_cube_starts_where_scripted_grasps_leave_it() {
     let (mut along, mut down) = (vec![], vec![]);
     for seed in 20_000..20_060u64 {
         env.reset("object_on_table", seed).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
-        policy.reset(&env, &mut rng);
-        while !policy.finished() {
-            let a = policy.act(&env, &mut rng);
-            if env.step(&a).unwrap().truncated {
-                break;
-            }
-        }
+        run_script(&mut env, policy.as_mut(), seed);
         if policy.finished() && policy.succeeded(&env) {
             let (o, e) = (obj(&env), ee(&env));
             along.push(o[0] - e[0]);
@@ -321,14 +327,7 @@ fn drawer_skills_end_back_at_neutral() {
             env.reset(spec.conditions[k as usize % spec.conditions.len()], seed).unwrap();
             let robot = &env.sim.robot;
             let (p0, q0) = (robot.ee_pos(&env.sim.data), robot.ee_quat(&env.sim.data));
-            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
-            policy.reset(&env, &mut rng);
-            while !policy.finished() {
-                let a = policy.act(&env, &mut rng);
-                if env.step(&a).unwrap().truncated {
-                    break;
-                }
-            }
+            run_script(&mut env, policy.as_mut(), seed);
             let robot = &env.sim.robot;
             let (p, q) = (robot.ee_pos(&env.sim.data), robot.ee_quat(&env.sim.data));
             let dp = (0..3).map(|i| (p[i] - p0[i]).powi(2)).sum::<f64>().sqrt();

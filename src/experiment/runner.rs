@@ -759,7 +759,7 @@ fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset, na
             with_grip(&a, 0.75),
             with_grip(&pi, -0.75)
         )?;
-        sweeps.push(SWEEP.iter().map(|&v| with_grip(&pi, v)).collect::<Vec<f64>>());
+        sweeps.push((k, SWEEP.iter().map(|&v| with_grip(&pi, v)).collect::<Vec<f64>>()));
     }
     // The policy's action with its gripper command swept across [-1, 1]: where the deterministic
     // actor sits between "keep" (0) and "close" (< -0.5), and whether a valley lies between them.
@@ -768,7 +768,7 @@ fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset, na
         let _ = write!(s, " {v:+.1}");
     }
     s.push('\n');
-    for (k, row) in bands.iter().enumerate().filter(|(_, r)| !r.is_empty()).map(|(k, _)| k).zip(sweeps) {
+    for (k, row) in sweeps {
         let _ = write!(s, "{:.1}-{:.1} cm |", k as f32 * BAND * 100.0, (k + 1) as f32 * BAND * 100.0);
         for q in row {
             let _ = write!(s, " {q:.2}");

@@ -169,9 +169,7 @@ impl Plan {
                 // latched as it is. Not the neutral action: a skill's end state is the next
                 // skill's (or the task's) start state, and idling there must not teach "press
                 // neutral" at the very state the task data starts from.
-                for k in 0..3 {
-                    cmd[k] = (GAIN * (self.anchor[k] - p[k]) / TRANSLATION_SCALE).clamp(-1.0, 1.0);
-                }
+                steer(&mut cmd, p, self.anchor, 1.0);
                 break;
             };
             match goal {
@@ -183,9 +181,7 @@ impl Plan {
                         continue;
                     }
                     self.yaw = yaw;
-                    for k in 0..3 {
-                        cmd[k] = (GAIN * (target[k] - p[k]) / TRANSLATION_SCALE).clamp(-speed, speed);
-                    }
+                    steer(&mut cmd, p, target, speed);
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
                 }
                 Goal::Wait { grip, steps } => {
@@ -193,9 +189,7 @@ impl Plan {
                         self.advance(env);
                         continue;
                     }
-                    for k in 0..3 {
-                        cmd[k] = (GAIN * (self.anchor[k] - p[k]) / TRANSLATION_SCALE).clamp(-1.0, 1.0);
-                    }
+                    steer(&mut cmd, p, self.anchor, 1.0);
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
                 }
                 Goal::Neutral { grip, steps } => {
@@ -213,12 +207,10 @@ impl Plan {
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
                     if self.t < NEUTRAL_PRESS_STEPS {
                         cmd[7] = 1.0;
-                        // Where the settle holds the end-effector: where the presses leave it.
+                        // Where the settle holds the end-effector: where the last press began.
                         self.anchor = p;
                     } else {
-                        for k in 0..3 {
-                            cmd[k] = (GAIN * (self.anchor[k] - p[k]) / TRANSLATION_SCALE).clamp(-1.0, 1.0);
-                        }
+                        steer(&mut cmd, p, self.anchor, 1.0);
                     }
                 }
             }
@@ -232,6 +224,14 @@ impl Plan {
         }
         self.t += 1;
         noisy(&cmd, rng)
+    }
+}
+
+/// The translation command that moves the end-effector from `p` towards `target`, each axis
+/// clipped to ±`limit`.
+fn steer(cmd: &mut [f64; ACTION_DIM], p: [f64; 3], target: [f64; 3], limit: f64) {
+    for k in 0..3 {
+        cmd[k] = (GAIN * (target[k] - p[k]) / TRANSLATION_SCALE).clamp(-limit, limit);
     }
 }
 
