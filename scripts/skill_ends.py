@@ -4,6 +4,9 @@ standard deviations of both datasets' observations (the scale the learners' inpu
 standardised by): Q-learning can only stitch a skill to the task if the skill ends where the task
 starts. Per prior policy whose episodes end in the task's start situation (by default the
 drawer's two opening skills), over its successful episodes' last states (`episode_lengths`).
+Then how often the prior's training transitions (each episode up to its script's end) beside the
+task's start pose — end-effector within 1 cm of it, |qx| + |qz| of its quaternion below 0.05 —
+press "neutral" (action dimension 7 > 0.5), an action that does nothing there.
 
     PYTHONPATH=.deps/numpy python3 scripts/skill_ends.py runs/drawer_state/data/prior-*.npz runs/drawer_state/data/task-*.npz [POLICY ...]
 """
@@ -28,3 +31,10 @@ for name in wanted:
     k = int(np.abs(d).argmax())
     print(f"{name}: {sel.sum()} successful episodes; mean end - mean task start, largest {d[k]:+.3f} sd at dimension {k}")
     print("  " + " ".join(f"{v:+.3f}" for v in d))
+
+ee, quat_xz = starts[:, 0:3].mean(0), [4, 6]
+rows = np.concatenate([np.arange(a, a + n) for a, n in zip(prior["episode_starts"], prior["episode_lengths"])])
+o = prior["observations"][prior["obs_index"][rows]]
+near = (np.linalg.norm(o[:, 0:3] - ee, axis=1) < 0.01) & (np.abs(o[:, quat_xz]).sum(1) < 0.05)
+press = prior["actions"][rows[near], 7] > 0.5
+print(f"prior transitions beside the task's start pose: {near.sum()}, pressing neutral: {press.mean():.3f}")
