@@ -128,6 +128,7 @@ fn a_tiny_experiment_runs_end_to_end() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success() && text.contains("cog-s1 at step") && text.contains("prior data") && text.contains("task data") && text.contains(" t0 "), "{text}{}", String::from_utf8_lossy(&o.stderr));
     assert!(text.contains("grasp decisions") && text.contains("Q(pi, close)"), "{text}");
+    assert!(text.contains("successful episodes by skill and initial condition"), "{text}");
     let o = Command::new(env!("CARGO_BIN_EXE_cog")).args(["q-profile", cfg.to_str().unwrap(), "--method", "bc_all"]).output().unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not an RL method"), "{}", String::from_utf8_lossy(&o.stderr));

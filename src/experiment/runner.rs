@@ -677,6 +677,8 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
             writeln!(s, "{line}")?;
         }
     }
+    // Per prior skill and initial condition: where the stitched chain has to go through.
+    s.push_str(&skill_profile(&l, &prior)?);
     // Where stitching must pass: the task's first state, which the prior's skills end in.
     let starts: Vec<usize> = (0..task.meta.episodes).map(|e| task.episode_range(e, true).start).collect();
     let (o, a) = transitions(&task, &starts, l.device);
@@ -688,6 +690,58 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
     for (name, ds) in [("prior", &prior), ("task", &task)] {
         if let Some(section) = grasp_decisions(&l, ds, name)? {
             s.push_str(&section);
+        }
+    }
+    Ok(s)
+}
+
+/// The prior's successful episodes per skill and initial condition: mean min Q of the data's and
+/// the policy's action at five points of each episode (its first step, a quarter, half and three
+/// quarters of the way, its last step), and the mean length of the translation command (dims 0–2)
+/// at the first state, the data's and the policy's (a policy that does not move at a novel
+/// condition's start cannot begin the skill that starts there), with the policy's mean standard
+/// deviation there (of the Gaussian before the tanh) and min Q at five points of the segment from
+/// the policy's action to the data's.
+fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> Result<String> {
+    use std::fmt::Write;
+    let mut s = String::new();
+    writeln!(s, "prior data's successful episodes by skill and initial condition: min Q data/policy at steps 0, L/4, L/2, 3L/4, L-1 (L: the script's length); |translation| of the first action, data/policy, the policy's std there, and Q along the segment from the policy's action to the data's")?;
+    let translation = |a: &Tensor| a.narrow(1, 0, 3).square().sum_dim_intlist(1, false, tch::Kind::Float).sqrt().mean(tch::Kind::Float).double_value(&[]);
+    for (p, share) in ds.meta.policies.iter().enumerate() {
+        for (c, condition) in ds.meta.conditions.iter().enumerate() {
+            let eps: Vec<usize> = (0..ds.meta.episodes)
+                .filter(|&e| ds.episode_policy[e] as usize == p && ds.episode_condition[e] as usize == c && ds.episode_success[e] != 0)
+                .filter(|&e| !ds.episode_range(e, true).is_empty())
+                .collect();
+            if eps.is_empty() {
+                continue;
+            }
+            let mean_len = eps.iter().map(|&e| ds.episode_range(e, true).len()).sum::<usize>() as f64 / eps.len() as f64;
+            let _ = write!(s, "{} from {condition} ({} episodes, L {mean_len:.0}):", share.name, eps.len());
+            for (k, frac) in [0.0, 0.25, 0.5, 0.75, 1.0].into_iter().enumerate() {
+                let rows: Vec<usize> = eps
+                    .iter()
+                    .map(|&e| {
+                        let r = ds.episode_range(e, true);
+                        r.start + ((frac * (r.len() - 1) as f64).round() as usize)
+                    })
+                    .collect();
+                let (o, a) = transitions(ds, &rows, l.device);
+                let pi = l.act_deterministic(&o);
+                let (qd, qp) = (l.q_min(&o, &a).mean(tch::Kind::Float).double_value(&[]), l.q_min(&o, &pi).mean(tch::Kind::Float).double_value(&[]));
+                let _ = write!(s, " {qd:.1}/{qp:.1}");
+                if k == 0 {
+                    let std = tch::no_grad(|| l.policy.dist(&o).log_std.exp().mean(tch::Kind::Float).double_value(&[]));
+                    // Q on the segment from the policy's action to the data's: a dip between them is
+                    // a valley the actor's gradient cannot cross.
+                    let line: Vec<String> = [0.0, 0.25, 0.5, 0.75, 1.0]
+                        .iter()
+                        .map(|&w| format!("{:.1}", l.q_min(&o, &(&pi * (1.0 - w) + &a * w)).mean(tch::Kind::Float).double_value(&[])))
+                        .collect();
+                    let _ = write!(s, " [|move| {:.2}/{:.2}, policy std {std:.2}, Q from policy to data action {}]", translation(&a), translation(&pi), line.join(" "));
+                }
+            }
+            s.push('\n');
         }
     }
     Ok(s)
