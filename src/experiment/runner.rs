@@ -727,18 +727,17 @@ fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> R
                     })
                     .collect();
                 let (o, a) = transitions(ds, &rows, l.device);
-                let pi = l.act_deterministic(&o);
-                let (qd, qp) = (l.q_min(&o, &a).mean(tch::Kind::Float).double_value(&[]), l.q_min(&o, &pi).mean(tch::Kind::Float).double_value(&[]));
+                let dist = tch::no_grad(|| l.policy.dist(&o));
+                let pi = dist.mode(); // = l.act_deterministic(&o), with `dist` kept for its std
+                let q_mean = |act: &Tensor| l.q_min(&o, act).mean(tch::Kind::Float).double_value(&[]);
+                let (qd, qp) = (q_mean(&a), q_mean(&pi));
                 let _ = write!(s, " {qd:.1}/{qp:.1}");
                 if k == 0 {
-                    let std = tch::no_grad(|| l.policy.dist(&o).log_std.exp().mean(tch::Kind::Float).double_value(&[]));
-                    // Q on the segment from the policy's action to the data's: a dip between them is
-                    // a valley the actor's gradient cannot cross.
-                    let line: Vec<String> = [0.0, 0.25, 0.5, 0.75, 1.0]
-                        .iter()
-                        .map(|&w| format!("{:.1}", l.q_min(&o, &(&pi * (1.0 - w) + &a * w)).mean(tch::Kind::Float).double_value(&[])))
-                        .collect();
-                    let _ = write!(s, " [|move| {:.2}/{:.2}, policy std {std:.2}, Q from policy to data action {}]", translation(&a), translation(&pi), line.join(" "));
+                    let std = dist.log_std.exp().mean(tch::Kind::Float).double_value(&[]);
+                    // Q on the segment from the policy's action (qp) to the data's (qd): a dip
+                    // between them is a valley the actor's gradient cannot cross.
+                    let inner: Vec<String> = [0.25, 0.5, 0.75].iter().map(|&w| format!("{:.1}", q_mean(&(&pi * (1.0 - w) + &a * w)))).collect();
+                    let _ = write!(s, " [|move| {:.2}/{:.2}, policy std {std:.2}, Q from policy to data action {qp:.1} {} {qd:.1}]", translation(&a), translation(&pi), inner.join(" "));
                 }
             }
             s.push('\n');
