@@ -311,8 +311,9 @@ fn held_cube_starts_where_scripted_grasps_leave_it() {
 /// Every drawer skill ends with the gripper back near its neutral pose — the wrist's 90° turn
 /// undone — so that a skill's last state (as the learners observe it) is close to the state the
 /// next skill, and the task data, start from. With 8 steps of "press neutral" and nothing after,
-/// the drawer skills stopped ~28° short at the wrist; the yaw settle brings the yaw within 1.7°,
-/// and what the presses leave in the other joints stays (measured: up to 11 mm and 5.4°).
+/// the drawer skills stopped ~28° short at the wrist; turning the wrist back first and then
+/// pressing (scripts version 6) ends them within 8.4 mm and 1.2° (version 5, presses then the
+/// turn: 11 mm and 5.4°).
 #[test]
 fn drawer_skills_end_back_at_neutral() {
     let mut short = Vec::new();

@@ -737,7 +737,11 @@ fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> R
                     // Q on the segment from the policy's action (qp) to the data's (qd): a dip
                     // between them is a valley the actor's gradient cannot cross.
                     let inner: Vec<String> = [0.25, 0.5, 0.75].iter().map(|&w| format!("{:.1}", q_mean(&(&pi * (1.0 - w) + &a * w)))).collect();
-                    let _ = write!(s, " [|move| {:.2}/{:.2}, policy std {std:.2}, Q from policy to data action {qp:.1} {} {qd:.1}]", translation(&a), translation(&pi), inner.join(" "));
+                    let mean = |act: &Tensor| -> Result<String> {
+                        let m = Vec::<f32>::try_from(act.mean_dim(0, false, tch::Kind::Float))?;
+                        Ok(m.iter().map(|v| format!("{v:+.2}")).collect::<Vec<_>>().join(" "))
+                    };
+                    let _ = write!(s, " [|move| {:.2}/{:.2}, policy std {std:.2}, Q from policy to data action {qp:.1} {} {qd:.1}; mean action data {} / policy {}]", translation(&a), translation(&pi), inner.join(" "), mean(&a)?, mean(&pi)?);
                 }
             }
             s.push('\n');

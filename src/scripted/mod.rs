@@ -65,7 +65,9 @@ pub const NAMES: &[&str] = &[
 /// 4: the final return to neutral runs until the arm is there (up to 30 steps, was 8).
 /// 5: the return presses "neutral" for at most 8 steps, then turns the wrist back with rotation
 ///    commands (30 steps in all at most).
-pub const SCRIPTS_VERSION: u32 = 5;
+/// 6: the return turns the wrist back first, where the skill ended, then presses "neutral" (at
+///    most 8 steps, until the arm is there; 30 in all at most).
+pub const SCRIPTS_VERSION: u32 = 6;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data

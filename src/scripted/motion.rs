@@ -112,19 +112,23 @@ pub fn resolve(env: &Environment, p: &Point, anchor: [f64; 3]) -> [f64; 3] {
     out
 }
 
-/// Most steps of the return to neutral that ends every plan: "press neutral" for up to
-/// `NEUTRAL_PRESS_STEPS` (the servos bring every joint back within 3–8 steps, except the wrist
-/// after the drawer's skills, which turn it 90°), then, if the arm is not yet there, turn the
-/// gripper back to its neutral yaw with ordinary rotation commands, holding the position. The
-/// neutral action alone needs 10–17 steps for the wrist: cutting it at 8 left the gripper ~28° off
-/// its neutral orientation, so the drawer prior's skill ends were not the task's starts; pressing it
-/// all the way filled the states next to neutral with "press neutral", where that action does
-/// nothing, and the BC-initialised actor kept pressing it at the task's start (results/README.md,
-/// attempts "drawer, full returns" and "drawer, settle").
+/// Most steps of the return to neutral that ends every plan: where the skill ended, turn the
+/// gripper back to its neutral yaw with ordinary rotation commands, holding the position (up to
+/// `NEUTRAL_RETURN_STEPS − NEUTRAL_PRESS_STEPS` steps), then "press neutral" for up to
+/// `NEUTRAL_PRESS_STEPS`, until the arm is there (the servos bring every joint back within 3–8
+/// steps once the wrist is turned; the wrist alone needs 10–17 after the drawer's skills, which
+/// turn it 90°). Cutting the press at 8 with nothing else left the gripper ~28° off its neutral
+/// orientation, so the drawer prior's skill ends were not the task's starts; pressing it all the
+/// way filled the states next to neutral with "press neutral", where that action does nothing,
+/// and the BC-initialised actor kept pressing it at the task's start; turning the wrist back
+/// *after* the presses (version 5) held the arm beside the neutral pose with near-zero moves
+/// while it turned, which a policy fitted there averages with the skills' first steps into a
+/// near-zero move at the closed drawer's start (results/README.md, attempts "drawer, full
+/// returns", "drawer, settle" and "drawer, turn first").
 pub const NEUTRAL_RETURN_STEPS: usize = 30;
-/// Steps of "press neutral" at most, before the yaw settle.
+/// Steps of "press neutral" at most, after the wrist's turn.
 pub const NEUTRAL_PRESS_STEPS: usize = 8;
-/// Yaw error (rad) below which the settle ends.
+/// Yaw error (rad) below which the wrist's turn ends.
 const SETTLE_YAW_TOLERANCE: f64 = 0.03;
 /// Joint-angle error (rad) below which the arm counts as back at neutral.
 const NEUTRAL_TOLERANCE: f64 = 0.03;
@@ -136,11 +140,14 @@ pub struct Plan {
     t: usize,
     anchor: [f64; 3],
     yaw: f64,
+    /// The step of the current "neutral" goal at which its presses began (`None` while the
+    /// wrist is still turning back).
+    press_from: Option<usize>,
 }
 
 impl Plan {
     pub fn new(env: &Environment, goals: Vec<Goal>) -> Plan {
-        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: 0.0 }
+        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: 0.0, press_from: None }
     }
 
     /// Index of the goal being run (`goals.len()` once all are done).
@@ -155,6 +162,7 @@ impl Plan {
     fn advance(&mut self, env: &Environment) {
         self.i += 1;
         self.t = 0;
+        self.press_from = None;
         self.anchor = ee(env);
     }
 
@@ -193,22 +201,27 @@ impl Plan {
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
                 }
                 Goal::Neutral { grip, steps } => {
-                    // Stop pressing "neutral" once the arm is there: the idle steps that follow
-                    // must not teach "press neutral" at the neutral pose itself.
+                    // First turn the wrist back to the neutral yaw where the skill ended (up to
+                    // `steps − NEUTRAL_PRESS_STEPS` steps, holding the position), then press
+                    // "neutral" (at most `NEUTRAL_PRESS_STEPS`) and stop once the arm is there:
+                    // the idle steps that follow must not teach "press neutral" at the neutral
+                    // pose itself, and the wrist's turn must not hold the arm beside it either.
                     let q = env.sim.robot.arm_qpos(&env.sim.data);
                     let home = env.sim.robot.neutral;
                     let there = (0..6).all(|j| (q[j] - home[j]).abs() < NEUTRAL_TOLERANCE);
-                    let settled = self.t > NEUTRAL_PRESS_STEPS.min(steps) && wrap(0.0 - rpy[2]).abs() < SETTLE_YAW_TOLERANCE;
-                    if self.t >= steps || (self.t > 0 && there) || settled {
+                    let turn_steps = steps.saturating_sub(NEUTRAL_PRESS_STEPS);
+                    if self.press_from.is_none() && (self.t >= turn_steps || wrap(0.0 - rpy[2]).abs() < SETTLE_YAW_TOLERANCE) {
+                        self.press_from = Some(self.t);
+                    }
+                    let presses = self.press_from.map_or(0, |t0| self.t - t0);
+                    if self.t >= steps || presses >= NEUTRAL_PRESS_STEPS || (presses > 0 && there) {
                         self.advance(env);
                         continue;
                     }
                     self.yaw = 0.0;
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
-                    if self.t < NEUTRAL_PRESS_STEPS {
+                    if self.press_from.is_some() {
                         cmd[7] = 1.0;
-                        // Where the settle holds the end-effector: where the last press began.
-                        self.anchor = p;
                     } else {
                         steer(&mut cmd, p, self.anchor, 1.0);
                     }
