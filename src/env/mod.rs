@@ -4,7 +4,8 @@
 //!
 //! Action: 8 numbers in [-1, 1] — end-effector Δx, Δy, Δz (× [`robot::TRANSLATION_SCALE`] m),
 //! Δroll, Δpitch, Δyaw (× [`robot::ROTATION_SCALE`] rad), gripper (> 0.5 open, < −0.5 close, else
-//! hold), neutral (> 0.5 drives the arm to its neutral joint pose for this step). Values outside
+//! hold), neutral (> 0.5 drives the arm towards its neutral joint pose, for [`NEUTRAL_PERIODS`]
+//! control periods in this one step). Values outside
 //! [-1, 1] are clipped; NaN or infinite values are refused with an error and nothing is simulated.
 //!
 //! Observation: the robot state (end-effector position (3), orientation quaternion w,x,y,z (4),
@@ -30,6 +31,13 @@ use std::sync::Arc;
 
 /// Control period (s): 25 Hz, the original's ~24 Hz rounded to whole 5 ms physics steps.
 pub const CONTROL_PERIOD: f64 = 0.04;
+/// How many control periods one "neutral" step lasts: the original's neutral action runs its
+/// joint servos for 75 simulator steps after the step's usual 10 (roboverse `Widow250Env.step`
+/// and `bullet.move_to_neutral`), so one press brings the arm most of the way home. With one
+/// period per press the return took 10–17 presses (the wrist), and the presses filled the states
+/// beside the neutral pose, where the learned policies then pressed it too (results/README.md,
+/// attempts "drawer, full returns" and "drawer, fast neutral").
+pub const NEUTRAL_PERIODS: f64 = 8.5;
 pub const ACTION_DIM: usize = 8;
 /// The gripper's action dimension: > 0.5 opens, < -0.5 closes, in between keeps the latch.
 pub const GRIPPER_ACTION: usize = 6;
@@ -296,7 +304,8 @@ impl Environment {
         let neutral = a[7] > 0.5;
         let sim = &mut self.sim;
         sim.robot.command(&sim.data, &a);
-        for k in 0..self.substeps {
+        let substeps = if neutral { (self.substeps as f64 * NEUTRAL_PERIODS).round() as usize } else { self.substeps };
+        for k in 0..substeps {
             if neutral {
                 sim.robot.servo_neutral(&mut sim.data);
             } else {

@@ -67,7 +67,9 @@ pub const NAMES: &[&str] = &[
 ///    commands (30 steps in all at most).
 /// 6: the return turns the wrist back first, where the skill ended, then presses "neutral" (at
 ///    most 8 steps, until the arm is there; 30 in all at most).
-pub const SCRIPTS_VERSION: u32 = 6;
+/// 7: the environment's "neutral" step lasts `env::NEUTRAL_PERIODS` control periods, as the
+///    original's did (its return now takes 1–2 presses).
+pub const SCRIPTS_VERSION: u32 = 7;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data
