@@ -55,6 +55,16 @@ fn checkpoint_resume_is_bitwise_identical() {
     // A SAC learner refuses a CQL checkpoint.
     let mut sac = Sac::new(&SacConfig { net: cfg().net, act_dim: 2, ..Default::default() }).unwrap();
     assert!(sac.load_checkpoint(&ck).is_err());
+
+    // Same layers, other observation statistics (datasets collected again): an error that says so.
+    let norm = Some(ObsNorm { mean: vec![0.5, 0.5], std: vec![2.0, 2.0] });
+    let mut other = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm }, ..cfg() }).unwrap();
+    let e = other.load_checkpoint(&ck).unwrap_err().to_string();
+    assert!(e.contains("observation statistics") && e.contains("cql.ckpt"), "{e}");
+    // Other layers: the general error.
+    let mut wider = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![64, 64], norm: None }, ..cfg() }).unwrap();
+    let e = wider.load_checkpoint(&ck).unwrap_err().to_string();
+    assert!(e.contains("networks differ"), "{e}");
 }
 
 #[test]

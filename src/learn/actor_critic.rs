@@ -300,6 +300,16 @@ impl ActorCritic {
             bail!("{}: a {} checkpoint, not {}", path.display(), meta.algo, self.algo);
         }
         if meta.settings.net != self.settings.net || meta.settings.act_dim != self.settings.act_dim {
+            let same_layers = match (&meta.settings.net, &self.settings.net) {
+                (NetConfig::State { obs_dim: a, hidden: ha, .. }, NetConfig::State { obs_dim: b, hidden: hb, .. }) => a == b && ha == hb,
+                _ => false,
+            };
+            if same_layers && meta.settings.act_dim == self.settings.act_dim {
+                bail!(
+                    "{}: the checkpoint's observation statistics differ from those of the datasets it is loaded with                      (were they collected again, e.g. by a build with another scripts version?): use the datasets and build the run used",
+                    path.display()
+                );
+            }
             bail!("{}: checkpoint networks differ from this learner's", path.display());
         }
         file.load_into(&self.policy_params)?;

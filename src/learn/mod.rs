@@ -21,7 +21,7 @@ pub use actor_critic::TrainStats;
 pub use bc::{Bc, BcConfig};
 pub use cql::{Cql, CqlConfig};
 pub use data::{Batch, InMemory, Mixture, Sampler};
-pub use nets::NetConfig;
+pub use nets::{NetConfig, ObsNorm};
 pub use policy::{Obs, Policy};
 pub use sac::{Sac, SacConfig};
 
