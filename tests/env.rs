@@ -264,3 +264,37 @@ fn same_seed_same_episode_bit_for_bit() {
     assert_eq!(px[0].image.len(), 48 * 48 * 3);
     assert_ne!(px[0].image, px[15].image, "the image follows the arm");
 }
+
+/// One "neutral" step lasts `NEUTRAL_PERIODS` control periods, as the original's did: from the
+/// kind of pose a drawer skill ends in (4 cm up, moved aside, the wrist turned 90°), one press
+/// takes the arm more than half the way back (measured: 1.75 rad of joint error to 0.67) and
+/// two bring every joint to its neutral angle — where eight one-period presses left the wrist
+/// ~28° off (attempt "drawer, policy lr").
+#[test]
+fn a_neutral_step_brings_the_arm_most_of_the_way_home() {
+    let mut env = Environment::new(TaskKind::Drawer, ObsMode::State).unwrap();
+    env.reset("closed_drawer", 0).unwrap();
+    let home = env.sim.robot.neutral;
+    let err = |env: &Environment| {
+        let q = env.sim.robot.arm_qpos(&env.sim.data);
+        (0..6).map(|j| (q[j] - home[j]).abs()).fold(0.0f64, f64::max)
+    };
+    let start = ee(&env);
+    let mut turn: Action = [0.0; 8];
+    turn[5] = 0.9; // 9° of yaw per step
+    for _ in 0..10 {
+        env.step(&turn).unwrap();
+    }
+    go_to(&mut env, [start[0] + 0.05, start[1] - 0.06, start[2] + 0.04], 0.0, 8);
+    let away = err(&env);
+    assert!(away > 1.0, "the set-up should turn the wrist ~90° (max joint error {away:.2} rad)");
+    let mut press: Action = [0.0; 8];
+    press[7] = 1.0;
+    env.step(&press).unwrap();
+    let one = err(&env);
+    env.step(&press).unwrap();
+    let two = err(&env);
+    println!("max joint error from neutral: {away:.3} rad, after one press {one:.3}, after two {two:.3}");
+    assert!(one < 0.5 * away, "one press: {one:.3} rad left of {away:.3}");
+    assert!(two < 0.05, "two presses: {two:.3} rad left");
+}

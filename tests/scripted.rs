@@ -312,8 +312,8 @@ fn held_cube_starts_where_scripted_grasps_leave_it() {
 /// undone — so that a skill's last state (as the learners observe it) is close to the state the
 /// next skill, and the task data, start from. With 8 steps of "press neutral" and nothing after,
 /// the drawer skills stopped ~28° short at the wrist; turning the wrist back first and then
-/// pressing (scripts version 6) ends them within 8.4 mm and 1.2° (version 5, presses then the
-/// turn: 11 mm and 5.4°).
+/// pressing (measured: version 6, one-period presses, within 8.4 mm and 1.2°; version 7, the long
+/// neutral step, 6.6 mm and 1.2°; version 5, presses then the turn: 11 mm and 5.4°).
 #[test]
 fn drawer_skills_end_back_at_neutral() {
     let mut short = Vec::new();

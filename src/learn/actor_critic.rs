@@ -306,7 +306,7 @@ impl ActorCritic {
             };
             if same_layers && meta.settings.act_dim == self.settings.act_dim {
                 bail!(
-                    "{}: the checkpoint's observation statistics differ from those of the datasets it is loaded with                      (were they collected again, e.g. by a build with another scripts version?): use the datasets and build the run used",
+                    "{}: the checkpoint's observation statistics differ from those of the datasets it is loaded with (were they collected again, e.g. by a build with another scripts version?): use the datasets and build the run used",
                     path.display()
                 );
             }
