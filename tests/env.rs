@@ -271,14 +271,10 @@ fn same_seed_same_episode_bit_for_bit() {
 /// two bring every joint to its neutral angle — where eight one-period presses left the wrist
 /// ~28° off (attempt "drawer, policy lr").
 #[test]
-fn a_neutral_step_brings_the_arm_most_of_the_way_home() {
+fn a_neutral_step_brings_the_arm_more_than_half_way_home() {
     let mut env = Environment::new(TaskKind::Drawer, ObsMode::State).unwrap();
     env.reset("closed_drawer", 0).unwrap();
-    let home = env.sim.robot.neutral;
-    let err = |env: &Environment| {
-        let q = env.sim.robot.arm_qpos(&env.sim.data);
-        (0..6).map(|j| (q[j] - home[j]).abs()).fold(0.0f64, f64::max)
-    };
+    let err = |env: &Environment| env.sim.robot.neutral_error(&env.sim.data);
     let start = ee(&env);
     let mut turn: Action = [0.0; 8];
     turn[5] = 0.9; // 9° of yaw per step

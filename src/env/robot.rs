@@ -131,6 +131,12 @@ impl Robot {
         std::array::from_fn(|i| d.qpos()[self.qpos_adr[i]])
     }
 
+    /// The largest distance (rad) of an arm joint from its neutral angle.
+    pub fn neutral_error(&self, d: &Data) -> f64 {
+        let q = self.arm_qpos(d);
+        (0..6).map(|j| (q[j] - self.neutral[j]).abs()).fold(0.0, f64::max)
+    }
+
     /// Puts the arm at `q` (joint angles), at rest, with servos holding it there, and resets the
     /// controller's targets to the resulting pose. Call `Data::forward` afterwards.
     pub fn set_arm(&mut self, d: &mut Data, q: &[f64; 6], gripper: Gripper) {

@@ -683,9 +683,7 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
     let starts: Vec<usize> = (0..task.meta.episodes).map(|e| task.episode_range(e, true).start).collect();
     let (o, a) = transitions(&task, &starts, l.device);
     let pi = l.act_deterministic(&o);
-    let (a_mean, pi_mean) = (Vec::<f64>::try_from(a.mean_dim(0, false, tch::Kind::Double))?, Vec::<f64>::try_from(pi.mean_dim(0, false, tch::Kind::Double))?);
-    let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:+.2}")).collect::<Vec<_>>().join(" ");
-    writeln!(s, "task data's first states: mean data action {}, mean policy action {}", fmt(&a_mean), fmt(&pi_mean))?;
+    writeln!(s, "task data's first states: mean data action {}, mean policy action {}", mean_action(&a)?, mean_action(&pi)?)?;
     // The drawer's prior never grasps the target: its grasps are in the task data.
     for (name, ds) in [("prior", &prior), ("task", &task)] {
         if let Some(section) = grasp_decisions(&l, ds, name)? {
@@ -737,17 +735,19 @@ fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> R
                     // Q on the segment from the policy's action (qp) to the data's (qd): a dip
                     // between them is a valley the actor's gradient cannot cross.
                     let inner: Vec<String> = [0.25, 0.5, 0.75].iter().map(|&w| format!("{:.1}", q_mean(&(&pi * (1.0 - w) + &a * w)))).collect();
-                    let mean = |act: &Tensor| -> Result<String> {
-                        let m = Vec::<f32>::try_from(act.mean_dim(0, false, tch::Kind::Float))?;
-                        Ok(m.iter().map(|v| format!("{v:+.2}")).collect::<Vec<_>>().join(" "))
-                    };
-                    let _ = write!(s, " [|move| {:.2}/{:.2}, policy std {std:.2}, Q from policy to data action {qp:.1} {} {qd:.1}; mean action data {} / policy {}]", translation(&a), translation(&pi), inner.join(" "), mean(&a)?, mean(&pi)?);
+                    let _ = write!(s, " [|move| {:.2}/{:.2}, policy std {std:.2}, Q from policy to data action {qp:.1} {} {qd:.1}; mean action data {} / policy {}]", translation(&a), translation(&pi), inner.join(" "), mean_action(&a)?, mean_action(&pi)?);
                 }
             }
             s.push('\n');
         }
     }
     Ok(s)
+}
+
+/// The mean over rows of a `[n, ACTION_DIM]` action tensor, each component as `+0.00`.
+fn mean_action(actions: &Tensor) -> Result<String> {
+    let m = Vec::<f64>::try_from(actions.mean_dim(0, false, tch::Kind::Double))?;
+    Ok(m.iter().map(|x| format!("{x:+.2}")).collect::<Vec<_>>().join(" "))
 }
 
 /// The observations and actions of transitions `rows` of a state dataset, as `[n, D]` and

@@ -206,9 +206,7 @@ impl Plan {
                     // "neutral" (at most `NEUTRAL_PRESS_STEPS`) and stop once the arm is there:
                     // the idle steps that follow must not teach "press neutral" at the neutral
                     // pose itself, and the wrist's turn must not hold the arm beside it either.
-                    let q = env.sim.robot.arm_qpos(&env.sim.data);
-                    let home = env.sim.robot.neutral;
-                    let there = (0..6).all(|j| (q[j] - home[j]).abs() < NEUTRAL_TOLERANCE);
+                    let there = env.sim.robot.neutral_error(&env.sim.data) < NEUTRAL_TOLERANCE;
                     let turn_steps = steps.saturating_sub(NEUTRAL_PRESS_STEPS);
                     if self.press_from.is_none() && (self.t >= turn_steps || wrap(0.0 - rpy[2]).abs() < SETTLE_YAW_TOLERANCE) {
                         self.press_from = Some(self.t);
