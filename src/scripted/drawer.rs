@@ -2,7 +2,7 @@
 //! unhelpful behaviour (prior data, never touching the target object), and `take_target` (the
 //! task data).
 
-use super::motion::{self, gauss, mv, put_down, uniform, vertical, Goal, Grip, Point};
+use super::motion::{self, gauss, mv, put_down, uniform, vertical, Goal, Grip, Point, Until};
 use super::pick_place::{randomised_grasp, tray_drop};
 use super::{body, numeric, site, Check};
 use crate::env::Environment;
@@ -17,25 +17,41 @@ const BETWEEN_STEPS: usize = 8;
 const ALONG_X: f64 = FRAC_PI_2;
 /// Safe travel height above the scene (ee z).
 const TRAVEL_Z: f64 = 0.12;
+/// How far a pull or push is aimed: past the drawers' 10 cm travel, so that it ends at the end
+/// stop (`PULLED_OPEN`, `PUSHED_CLOSED`) unless the fingers slip or the step limit comes first.
+const SLIDE: f64 = 0.13;
+/// Opened fraction at which a pull ends (the end stop is 1; the task counts > 0.95 as open).
+const PULLED_OPEN: f32 = 0.99;
+/// Opened fraction at which a push ends (the task counts < 0.05 as closed).
+const PUSHED_CLOSED: f32 = 0.005;
 
 /// Hook the bottom drawer's bar handle with closed fingers lined up along it and move the hook
 /// by `dy` (−: pull open, +: push closed): above the hook point, down into the gap, pull/push,
 /// back up. Randomised: position along the bar ±2 cm, hook depth 3–4 cm, the reach threshold,
-/// the travel (so some pulls stop short), and the speed.
+/// and the speed; the pull or push goes on until the drawer is at its end stop.
 fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, pull: bool) -> Vec<Goal> {
     let hook = site(env, "bottom_handle_hook");
     let jx = uniform(rng, -0.02, 0.02);
     let depth = uniform(rng, 0.03, 0.04);
     let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
-    let travel = if pull { -gauss(rng, 0.115, 0.01, 0.09, 0.14) } else { gauss(rng, 0.115, 0.01, 0.09, 0.14) };
+    let (dy, until) = if pull {
+        (-SLIDE, Until { event: "bottom_drawer_open_fraction", above: true, value: PULLED_OPEN })
+    } else {
+        (SLIDE, Until { event: "bottom_drawer_open_fraction", above: false, value: PUSHED_CLOSED })
+    };
     let speed = uniform(rng, 0.5, 0.8);
-    vec![
+    let mut goals = vec![
         mv(Point::Site { site: hook, offset: [jx, 0.0, 0.0], z: Some(TRAVEL_Z) }, ALONG_X, Grip::Close, 0.02, 16),
         Goal::Move { to: Point::Site { site: hook, offset: [jx, 0.0, 0.0], z: Some(depth) }, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 10, speed: 0.7 },
-        Goal::Move { to: Point::Anchor { offset: [0.0, travel, 0.0], z: None }, yaw: ALONG_X, grip: Grip::Close, within: 0.01, limit: 14, speed },
-        // Straight up out of the gap (moving in y now would drag the drawer back).
-        mv(vertical(TRAVEL_Z), ALONG_X, Grip::Close, 0.02, 8),
-    ]
+        Goal::Slide { dy, yaw: ALONG_X, grip: Grip::Close, until, limit: 14, speed },
+    ];
+    if !pull {
+        // The pushed drawer hits its closed stop at speed and rebounds ~1 cm unless held there.
+        goals.push(Goal::Wait { grip: Grip::Keep, steps: 2 });
+    }
+    // Straight up out of the gap (moving in y now would drag the drawer back).
+    goals.push(mv(vertical(TRAVEL_Z), ALONG_X, Grip::Close, 0.02, 8));
+    goals
 }
 
 /// Push the open top drawer closed with closed fingers, 3 cm in front of its front face.
@@ -43,14 +59,15 @@ fn push_top_closed(env: &Environment, rng: &mut ChaCha8Rng) -> Vec<Goal> {
     let push = site(env, "top_drawer_push");
     let jx = uniform(rng, -0.03, 0.03);
     let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
-    let travel = gauss(rng, 0.125, 0.01, 0.10, 0.15);
+    let until = Until { event: "top_drawer_open_fraction", above: false, value: PUSHED_CLOSED };
     let speed = uniform(rng, 0.5, 0.8);
     let front = Point::Site { site: push, offset: [jx, -0.03, 0.0], z: None };
     let above = Point::Site { site: push, offset: [jx, -0.03, 0.04], z: None };
     vec![
         mv(above, ALONG_X, Grip::Close, 0.02, 16),
         Goal::Move { to: front, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 8, speed: 0.7 },
-        Goal::Move { to: Point::Anchor { offset: [0.0, travel, 0.0], z: None }, yaw: ALONG_X, grip: Grip::Close, within: 0.01, limit: 14, speed },
+        // The fingers start 3 cm in front of the drawer face.
+        Goal::Slide { dy: SLIDE + 0.03, yaw: ALONG_X, grip: Grip::Close, until, limit: 14, speed },
         mv(Point::Anchor { offset: [0.0, -0.04, 0.03], z: None }, ALONG_X, Grip::Close, 0.02, 6),
     ]
 }

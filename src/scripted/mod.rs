@@ -69,7 +69,9 @@ pub const NAMES: &[&str] = &[
 ///    most 8 steps, until the arm is there; 30 in all at most).
 /// 7: the environment's "neutral" step lasts `env::NEUTRAL_PERIODS` control periods, as the
 ///    original's did (its return now takes 1–2 presses).
-pub const SCRIPTS_VERSION: u32 = 7;
+/// 8: the drawer pulls and pushes end when the drawer is at its end stop (a function of the
+///    observed state), not after a travel drawn per episode.
+pub const SCRIPTS_VERSION: u32 = 8;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data

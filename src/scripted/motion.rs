@@ -81,6 +81,32 @@ pub enum Goal {
     Wait { grip: Grip, steps: usize },
     /// The neutral action for `steps` steps (the arm servos to its neutral joint pose).
     Neutral { grip: Grip, steps: usize },
+    /// Drags a drawer by `dy` along y from where the goal began (−: open, +: closed) with the
+    /// fingers hooked in or pushing on it, until `until` holds (the drawer at its end stop), the
+    /// end-effector is within 1 cm of the point, or after `limit` steps. Its end is a function of
+    /// the state (the drawer's opened fraction is observed), not of a travel drawn per episode:
+    /// at the same state the data never both pulls on and lets go (results/README.md, attempt
+    /// "drawer, end stop").
+    Slide { dy: f64, yaw: f64, grip: Grip, until: Until, limit: usize, speed: f64 },
+}
+
+/// An event past a value: `Until { event, above: true, value }` holds once `event > value`.
+#[derive(Debug, Clone, Copy)]
+pub struct Until {
+    pub event: &'static str,
+    pub above: bool,
+    pub value: f32,
+}
+
+impl Until {
+    fn holds(&self, env: &Environment) -> bool {
+        let v = event(env, self.event);
+        if self.above {
+            v > self.value
+        } else {
+            v < self.value
+        }
+    }
 }
 
 /// A move at full speed.
@@ -185,6 +211,16 @@ impl Plan {
                     let target = resolve(env, &to, self.anchor);
                     let reached = dist3(p, target) < within && wrap(yaw - rpy[2]).abs() < YAW_TOLERANCE;
                     if reached || self.t >= limit {
+                        self.advance(env);
+                        continue;
+                    }
+                    self.yaw = yaw;
+                    steer(&mut cmd, p, target, speed);
+                    cmd[GRIPPER_ACTION] = grip_command(env, grip);
+                }
+                Goal::Slide { dy, yaw, grip, until, limit, speed } => {
+                    let target = [self.anchor[0], self.anchor[1] + dy, self.anchor[2]];
+                    if until.holds(env) || dist3(p, target) < 0.01 || self.t >= limit {
                         self.advance(env);
                         continue;
                     }
