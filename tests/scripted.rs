@@ -70,20 +70,21 @@ fn run(name: &str, n: usize, base: u64) -> Tally {
     total
 }
 
-/// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2.
+/// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2,
+/// scripts version 8.
 const MEASURED: &[(&str, f64)] = &[
-    ("grasp", 0.75),
-    ("pick_place", 0.69),
+    ("grasp", 0.79),
+    ("pick_place", 0.67),
     ("place", 0.97),
-    ("drawer_open", 0.67),
-    ("drawer_close", 0.68),
+    ("drawer_open", 0.71),
+    ("drawer_close", 0.62),
     ("top_drawer_close", 0.97),
-    ("close_top_open_bottom", 0.77),
-    ("move_obstruction", 0.93),
-    ("grasp_distractor", 0.36),
-    ("pick_place_distractor", 0.49),
+    ("close_top_open_bottom", 0.78),
+    ("move_obstruction", 0.94),
+    ("grasp_distractor", 0.38),
+    ("pick_place_distractor", 0.46),
     ("unhelpful", 0.48),
-    ("take_target", 0.74),
+    ("take_target", 0.72),
 ];
 /// Band around the measured rate that the 50-episode runs must fall in.
 const BAND: f64 = 0.15;
@@ -342,4 +343,52 @@ fn drawer_skills_end_back_at_neutral() {
     }
     println!("worst end: {:.1} mm, {:.1}° from the neutral start pose", worst.0 * 1e3, worst.1.to_degrees());
     assert!(short.is_empty(), "skills that did not end at neutral: {short:#?}");
+}
+
+/// A drawer pull ends when the drawer is at its open end stop, a push when it is at its closed
+/// one: the opened fraction is in the observation, so the data never both drags on and lets go
+/// at the same state. Scripts version 7 pulled on for a travel drawn per episode (0.09–0.14 m
+/// for a 0.10 m drawer), and the policies learnt from it went on pulling against the end stop
+/// for the rest of the episode (results/README.md, attempt "drawer, end stop"). Counted: steps
+/// that start with the fingers down in the handle's gap (ee below 7 cm) and the drawer past the
+/// stop's threshold, and whose action still drags along y by more than 0.5 (the pulls' speeds are
+/// 0.5–0.8; the action noise's σ is 0.1); and their mean drag, which must be near 0.
+#[test]
+fn drawer_pulls_and_pushes_end_at_the_end_stop() {
+    let mut at_stop = 0usize;
+    let mut drag_sum = 0.0f64;
+    let mut dragging = Vec::new();
+    for (name, open) in [("drawer_open", true), ("drawer_close", false), ("close_top_open_bottom", true)] {
+        let spec = scripted::spec(name).unwrap();
+        let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+        env.set_episode_len(spec.episode_len);
+        let fraction = env.event_names().iter().position(|e| *e == "bottom_drawer_open_fraction").unwrap();
+        let mut policy = scripted::make(name).unwrap();
+        for seed in 31_000..31_020u64 {
+            env.reset(spec.conditions[0], seed).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            policy.reset(&env, &mut rng);
+            while !policy.finished() {
+                let f = env.events()[fraction];
+                let z = env.sim.robot.ee_pos(&env.sim.data)[2];
+                let a = policy.act(&env, &mut rng);
+                let stopped = if open { f > 0.99 } else { f < 0.005 };
+                if stopped && z < 0.07 {
+                    at_stop += 1;
+                    let drag = if open { -a[1] } else { a[1] };
+                    drag_sum += drag as f64;
+                    if drag > 0.5 {
+                        dragging.push(format!("{name} seed {seed} step {}: fraction {f:.3}, y action {:.2}", env.t(), a[1]));
+                    }
+                }
+                if env.step(&a).unwrap().truncated {
+                    break;
+                }
+            }
+        }
+    }
+    assert!(at_stop > 20, "only {at_stop} steps at an end stop: the test does not see the pulls' ends");
+    let mean = drag_sum / at_stop as f64;
+    println!("{at_stop} steps at an end stop, mean drag {mean:.3}");
+    assert!(dragging.is_empty() && mean < 0.1, "{} of {at_stop} steps at the end stop still drag the drawer (mean {mean:.2}): {dragging:#?}", dragging.len());
 }
