@@ -71,13 +71,13 @@ fn run(name: &str, n: usize, base: u64) -> Tally {
 }
 
 /// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2,
-/// scripts version 8.
+/// scripts version 9.
 const MEASURED: &[(&str, f64)] = &[
     ("grasp", 0.79),
     ("pick_place", 0.67),
     ("place", 0.97),
     ("drawer_open", 0.71),
-    ("drawer_close", 0.62),
+    ("drawer_close", 1.00),
     ("top_drawer_close", 0.97),
     ("close_top_open_bottom", 0.78),
     ("move_obstruction", 0.94),
@@ -391,4 +391,44 @@ fn drawer_pulls_and_pushes_end_at_the_end_stop() {
     let mean = drag_sum / at_stop as f64;
     println!("{at_stop} steps at an end stop, mean drag {mean:.3}");
     assert!(dragging.is_empty() && mean < 0.1, "{} of {at_stop} steps at the end stop still drag the drawer (mean {mean:.2}): {dragging:#?}", dragging.len());
+}
+
+/// Closing the bottom drawer pushes its bar from in front, so that a close never holds still or
+/// lifts with the fingers in the gap behind the bar of the closed drawer — where every opening
+/// starts its pull. Scripts version 8 pushed from inside the gap, and 31 % of the prior's
+/// transitions at that state (drawer closed, fingers in the gap) were a close's hold and lift;
+/// a COG policy then stalled there with near-zero actions (results/README.md, attempt "drawer,
+/// push in front"). Counted: steps of `drawer_close` that start with the drawer closed (< 0.05)
+/// and the end-effector within 1.5 cm (y) and below 6 cm of the hook point in the gap.
+#[test]
+fn a_drawer_close_never_ends_in_the_handles_gap() {
+    let spec = scripted::spec("drawer_close").unwrap();
+    let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+    env.set_episode_len(spec.episode_len);
+    let fraction = env.event_names().iter().position(|e| *e == "bottom_drawer_open_fraction").unwrap();
+    let hook = env.sim.model.site("bottom_handle_hook").unwrap();
+    let mut policy = scripted::make("drawer_close").unwrap();
+    let (mut closed, mut in_gap, mut successes) = (0usize, Vec::new(), 0usize);
+    for seed in 32_000..32_020u64 {
+        env.reset(spec.conditions[0], seed).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        policy.reset(&env, &mut rng);
+        while !policy.finished() {
+            let p = env.sim.robot.ee_pos(&env.sim.data);
+            let h = env.sim.data.site_xpos(hook);
+            if env.events()[fraction] < 0.05 {
+                closed += 1;
+                if (p[1] - h[1]).abs() < 0.015 && p[2] < 0.06 {
+                    in_gap.push(format!("seed {seed} step {}: ee y {:.3} z {:.3}, hook y {:.3}", env.t(), p[1], p[2], h[1]));
+                }
+            }
+            let a = policy.act(&env, &mut rng);
+            if env.step(&a).unwrap().truncated {
+                break;
+            }
+        }
+        successes += policy.succeeded(&env) as usize;
+    }
+    assert!(successes >= 10 && closed > 20, "only {successes} of 20 closes succeeded ({closed} steps at the closed drawer): the test does not see their ends");
+    assert!(in_gap.is_empty(), "{} of {closed} steps at the closed drawer with the fingers in the handle's gap: {in_gap:#?}", in_gap.len());
 }

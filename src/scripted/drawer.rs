@@ -22,34 +22,42 @@ const TRAVEL_Z: f64 = 0.12;
 const SLIDE: f64 = 0.13;
 /// Opened fraction at which a pull ends (the end stop is 1; the task counts > 0.95 as open).
 const PULLED_OPEN: f32 = 0.99;
+/// How far in front of the hook point (the gap behind the bar) a push closing the bottom drawer
+/// starts: the bar (radius 6 mm) is 2 cm in front of the hook point, the closed fingers' half
+/// width ~1 cm, plus 1.5 cm clearance.
+const IN_FRONT_OF_BAR: f64 = 0.045;
 /// Opened fraction at which a push ends (the task counts < 0.05 as closed).
 const PUSHED_CLOSED: f32 = 0.005;
 
-/// Hook the bottom drawer's bar handle with closed fingers lined up along it and move the hook
-/// by `dy` (−: pull open, +: push closed): above the hook point, down into the gap, pull/push,
-/// back up. Randomised: position along the bar ±2 cm, hook depth 3–4 cm, the reach threshold,
-/// and the speed; the pull or push goes on until the drawer is at its end stop.
+/// Opening: hook the bottom drawer's bar handle with closed fingers lined up along it, above the
+/// hook point, down into the gap behind the bar, pull along −y until the drawer is at its open end
+/// stop, straight back up. Closing (`pull` false): the same, but down in front of the bar, push it
+/// along +y until the drawer is at its closed stop, hold 2 steps (the drawer rebounds ~1 cm off
+/// the stop unless held), straight up. Pushing from in front of the bar keeps the end of a close
+/// 4.5 cm away from the state where an opening pulls (fingers in the gap of the closed drawer):
+/// from the gap, the data held still or lifted there in 31 % of its transitions (version 8),
+/// and a policy stalled there (results/README.md, attempt "drawer, push in front").
+/// Randomised: position along the bar ±2 cm, depth 3–4 cm, the reach threshold, and the speed.
 fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, pull: bool) -> Vec<Goal> {
     let hook = site(env, "bottom_handle_hook");
     let jx = uniform(rng, -0.02, 0.02);
     let depth = uniform(rng, 0.03, 0.04);
     let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
-    let (dy, until) = if pull {
-        (-SLIDE, Until { event: "bottom_drawer_open_fraction", above: true, value: PULLED_OPEN })
+    let (dy, oy, until) = if pull {
+        (-SLIDE, 0.0, Until { event: "bottom_drawer_open_fraction", above: true, value: PULLED_OPEN })
     } else {
-        (SLIDE, Until { event: "bottom_drawer_open_fraction", above: false, value: PUSHED_CLOSED })
+        (SLIDE, -IN_FRONT_OF_BAR, Until { event: "bottom_drawer_open_fraction", above: false, value: PUSHED_CLOSED })
     };
     let speed = uniform(rng, 0.5, 0.8);
     let mut goals = vec![
-        mv(Point::Site { site: hook, offset: [jx, 0.0, 0.0], z: Some(TRAVEL_Z) }, ALONG_X, Grip::Close, 0.02, 16),
-        Goal::Move { to: Point::Site { site: hook, offset: [jx, 0.0, 0.0], z: Some(depth) }, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 10, speed: 0.7 },
+        mv(Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(TRAVEL_Z) }, ALONG_X, Grip::Close, 0.02, 16),
+        Goal::Move { to: Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(depth) }, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 10, speed: 0.7 },
         Goal::Slide { dy, yaw: ALONG_X, grip: Grip::Close, until, limit: 14, speed },
     ];
     if !pull {
-        // The pushed drawer hits its closed stop at speed and rebounds ~1 cm unless held there.
         goals.push(Goal::Wait { grip: Grip::Keep, steps: 2 });
     }
-    // Straight up out of the gap (moving in y now would drag the drawer back).
+    // Straight up (moving in y now would drag the drawer back).
     goals.push(mv(vertical(TRAVEL_Z), ALONG_X, Grip::Close, 0.02, 8));
     goals
 }

@@ -71,7 +71,9 @@ pub const NAMES: &[&str] = &[
 ///    original's did (its return now takes 1–2 presses).
 /// 8: the drawer pulls and pushes end when the drawer is at its end stop (a function of the
 ///    observed state), not after a travel drawn per episode.
-pub const SCRIPTS_VERSION: u32 = 8;
+/// 9: closing the bottom drawer pushes its bar from in front instead of from inside the gap
+///    behind it (where openings start their pull).
+pub const SCRIPTS_VERSION: u32 = 9;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data
