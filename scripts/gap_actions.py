@@ -1,0 +1,29 @@
+#!/usr/bin/env python3
+"""What the drawer prior does with the bottom drawer closed and the end-effector down in its
+handle's gap (y 0.11-0.14, z below 6 cm: where an opening hooks the bar and starts its pull):
+the number of training transitions there (each episode up to its script's end) per prior skill,
+their mean y and z actions, and how many are near-still (translation command shorter than 0.3).
+A unimodal policy fitted to them commands about their average there.
+
+    PYTHONPATH=.deps/numpy python3 scripts/gap_actions.py runs/drawer_state_v9_gamma99_alpha5/data/prior-*.npz
+"""
+import json, sys
+import numpy as np
+prior = np.load(sys.argv[1])
+m = prior["metadata"]
+meta = json.loads(bytes(m).decode()) if m.dtype.kind in "uS" else m.item()
+names = [p["name"] for p in meta["policies"]]
+layout = meta["observation_layout"]
+bottom = layout.index("bottom_drawer_open_fraction")
+lens = prior["episode_lengths"]
+rows = np.concatenate([np.arange(a, a + n) for a, n in zip(prior["episode_starts"], lens)])
+ep = np.repeat(np.arange(len(lens)), lens)
+o, a = prior["observations"][prior["obs_index"][rows]], prior["actions"][rows]
+sel = (o[:, bottom] < 0.02) & (o[:, 2] < 0.06) & (o[:, 1] > 0.11) & (o[:, 1] < 0.14)
+print(f"transitions with the bottom drawer closed and the ee in its handle's gap (y 0.11-0.14, z < 0.06): {sel.sum()}")
+pol = prior["episode_policy"][ep]
+for i, n in enumerate(names):
+    k = sel & (pol == i)
+    if k.sum():
+        still = (np.linalg.norm(a[k, 0:3], axis=1) < 0.3).sum()
+        print(f"  {n}: {k.sum()}, mean action y {a[k,1].mean():+.2f}, z {a[k,2].mean():+.2f}, near-still {still}")
