@@ -1,6 +1,7 @@
 //! Motion primitives shared by the scripted policies: a plan is a list of goals (move towards a
-//! point, wait with a gripper command, return to neutral), run one control step at a time with
-//! proportional control on the end-effector position and yaw, plus the policies' action noise.
+//! point, drag a drawer to its end stop, wait with a gripper command, return to neutral), run one
+//! control step at a time with proportional control on the end-effector position and yaw, plus
+//! the policies' action noise.
 //!
 //! Points are re-read from the simulator every step (a grasp follows the object it aims at), and
 //! each move ends when the end-effector is within its (randomised) threshold of the point, or after
