@@ -2,7 +2,7 @@
 //! unhelpful behaviour (prior data, never touching the target object), and `take_target` (the
 //! task data).
 
-use super::motion::{self, gauss, mv, put_down, uniform, vertical, Goal, Grip, Point, Until};
+use super::motion::{self, gauss, mv, put_down, uniform, vertical, Goal, Grip, Point};
 use super::pick_place::{randomised_grasp, tray_drop};
 use super::{body, numeric, site, Check};
 use crate::env::Environment;
@@ -44,9 +44,9 @@ fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, pull: bool) -> Vec<Goa
     let depth = uniform(rng, 0.03, 0.04);
     let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
     let (dy, oy, until) = if pull {
-        (-SLIDE, 0.0, Until { event: "bottom_drawer_open_fraction", above: true, value: PULLED_OPEN })
+        (-SLIDE, 0.0, Check::EventAbove("bottom_drawer_open_fraction", PULLED_OPEN))
     } else {
-        (SLIDE, -IN_FRONT_OF_BAR, Until { event: "bottom_drawer_open_fraction", above: false, value: PUSHED_CLOSED })
+        (SLIDE, -IN_FRONT_OF_BAR, Check::EventBelow("bottom_drawer_open_fraction", PUSHED_CLOSED))
     };
     let speed = uniform(rng, 0.5, 0.8);
     let mut goals = vec![
@@ -67,7 +67,7 @@ fn push_top_closed(env: &Environment, rng: &mut ChaCha8Rng) -> Vec<Goal> {
     let push = site(env, "top_drawer_push");
     let jx = uniform(rng, -0.03, 0.03);
     let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
-    let until = Until { event: "top_drawer_open_fraction", above: false, value: PUSHED_CLOSED };
+    let until = Check::EventBelow("top_drawer_open_fraction", PUSHED_CLOSED);
     let speed = uniform(rng, 0.5, 0.8);
     let front = Point::Site { site: push, offset: [jx, -0.03, 0.0], z: None };
     let above = Point::Site { site: push, offset: [jx, -0.03, 0.04], z: None };

@@ -8,6 +8,7 @@
 //! its step limit; the plan then goes on with the next goal whatever happened (like the paper's
 //! scripts, which do not check that a grasp held).
 
+use super::Check;
 use crate::env::robot::{down_relative_rpy, Gripper, ROTATION_SCALE, TRANSLATION_SCALE};
 use crate::env::{Action, Environment, ACTION_DIM, GRIPPER_ACTION};
 use rand::Rng;
@@ -83,32 +84,15 @@ pub enum Goal {
     /// The neutral action for `steps` steps (the arm servos to its neutral joint pose).
     Neutral { grip: Grip, steps: usize },
     /// Drags a drawer by `dy` along y from where the goal began (−: open, +: closed) with the
-    /// fingers hooked in or pushing on it, until `until` holds (the drawer at its end stop), the
-    /// end-effector is within 1 cm of the point, or after `limit` steps. Its end is a function of
+    /// fingers hooked in or pushing on it, until `until` holds (the drawer at its end stop: an
+    /// `EventAbove` / `EventBelow` of its opened fraction), the end-effector is within 1 cm of the
+    /// point, or after `limit` steps. Its end is a function of
     /// the state (the drawer's opened fraction is observed), not of a travel drawn per episode:
     /// at the same state the data never both pulls on and lets go (results/README.md, attempt
     /// "drawer, end stop").
-    Slide { dy: f64, yaw: f64, grip: Grip, until: Until, limit: usize, speed: f64 },
+    Slide { dy: f64, yaw: f64, grip: Grip, until: Check, limit: usize, speed: f64 },
 }
 
-/// An event past a value: `Until { event, above: true, value }` holds once `event > value`.
-#[derive(Debug, Clone, Copy)]
-pub struct Until {
-    pub event: &'static str,
-    pub above: bool,
-    pub value: f32,
-}
-
-impl Until {
-    fn holds(&self, env: &Environment) -> bool {
-        let v = event(env, self.event);
-        if self.above {
-            v > self.value
-        } else {
-            v < self.value
-        }
-    }
-}
 
 /// A move at full speed.
 pub fn mv(to: Point, yaw: f64, grip: Grip, within: f64, limit: usize) -> Goal {
