@@ -8,6 +8,7 @@
 
 use cog::env::{Environment, ObsMode};
 use cog::scripted;
+use cog::scripted::motion::event;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -252,10 +253,16 @@ fn gripper_commands_only_where_the_latch_changes() {
 /// Runs `policy` from the episode `env` was just reset to until its script ends (or the episode
 /// is truncated), with the collection's policy seed for `seed`.
 fn run_script(env: &mut Environment, policy: &mut dyn scripted::Policy, seed: u64) {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
-    policy.reset(env, &mut rng);
+    run_script_observing(env, policy, &mut ChaCha8Rng::seed_from_u64(seed ^ 0x5eed), |_, _| {});
+}
+
+/// Runs a script to its end as `run_script`, calling `each(env, action)` before every step with
+/// the state the action was chosen in.
+fn run_script_observing(env: &mut Environment, policy: &mut dyn scripted::Policy, rng: &mut ChaCha8Rng, mut each: impl FnMut(&Environment, &cog::env::Action)) {
+    policy.reset(env, rng);
     while !policy.finished() {
-        let a = policy.act(env, &mut rng);
+        let a = policy.act(env, rng);
+        each(env, &a);
         if env.step(&a).unwrap().truncated {
             break;
         }
@@ -362,16 +369,12 @@ fn drawer_pulls_and_pushes_end_at_the_end_stop() {
         let spec = scripted::spec(name).unwrap();
         let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
         env.set_episode_len(spec.episode_len);
-        let fraction = env.event_names().iter().position(|e| *e == "bottom_drawer_open_fraction").unwrap();
         let mut policy = scripted::make(name).unwrap();
         for seed in 31_000..31_020u64 {
             env.reset(spec.conditions[0], seed).unwrap();
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            policy.reset(&env, &mut rng);
-            while !policy.finished() {
-                let f = env.events()[fraction];
+            run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed), |env, a| {
+                let f = event(env, "bottom_drawer_open_fraction");
                 let z = env.sim.robot.ee_pos(&env.sim.data)[2];
-                let a = policy.act(&env, &mut rng);
                 let stopped = if open { f > 0.99 } else { f < 0.005 };
                 if stopped && z < 0.07 {
                     at_stop += 1;
@@ -381,10 +384,7 @@ fn drawer_pulls_and_pushes_end_at_the_end_stop() {
                         dragging.push(format!("{name} seed {seed} step {}: fraction {f:.3}, y action {:.2}", env.t(), a[1]));
                     }
                 }
-                if env.step(&a).unwrap().truncated {
-                    break;
-                }
-            }
+            });
         }
     }
     assert!(at_stop > 20, "only {at_stop} steps at an end stop: the test does not see the pulls' ends");
@@ -405,28 +405,21 @@ fn a_drawer_close_never_ends_in_the_handles_gap() {
     let spec = scripted::spec("drawer_close").unwrap();
     let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
     env.set_episode_len(spec.episode_len);
-    let fraction = env.event_names().iter().position(|e| *e == "bottom_drawer_open_fraction").unwrap();
     let hook = env.sim.model.site("bottom_handle_hook").unwrap();
     let mut policy = scripted::make("drawer_close").unwrap();
     let (mut closed, mut in_gap, mut successes) = (0usize, Vec::new(), 0usize);
     for seed in 32_000..32_020u64 {
         env.reset(spec.conditions[0], seed).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        policy.reset(&env, &mut rng);
-        while !policy.finished() {
+        run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed), |env, _| {
             let p = env.sim.robot.ee_pos(&env.sim.data);
             let h = env.sim.data.site_xpos(hook);
-            if env.events()[fraction] < 0.05 {
+            if event(env, "bottom_drawer_open_fraction") < 0.05 {
                 closed += 1;
                 if (p[1] - h[1]).abs() < 0.015 && p[2] < 0.06 {
                     in_gap.push(format!("seed {seed} step {}: ee y {:.3} z {:.3}, hook y {:.3}", env.t(), p[1], p[2], h[1]));
                 }
             }
-            let a = policy.act(&env, &mut rng);
-            if env.step(&a).unwrap().truncated {
-                break;
-            }
-        }
+        });
         successes += policy.succeeded(&env) as usize;
     }
     assert!(successes >= 10 && closed > 20, "only {successes} of 20 closes succeeded ({closed} steps at the closed drawer): the test does not see their ends");
