@@ -7,17 +7,18 @@ A unimodal policy fitted to them commands about their average there.
 
     PYTHONPATH=.deps/numpy python3 scripts/gap_actions.py runs/drawer_state_v9_gamma99_alpha5/data/prior-*.npz
 """
-import json, sys
+import sys
+
 import numpy as np
+
+from prior_rows import metadata, training_rows
+
 prior = np.load(sys.argv[1])
-m = prior["metadata"]
-meta = json.loads(bytes(m).decode()) if m.dtype.kind in "uS" else m.item()
+meta = metadata(prior)
 names = [p["name"] for p in meta["policies"]]
 layout = meta["observation_layout"]
 bottom = layout.index("bottom_drawer_open_fraction")
-lens = prior["episode_lengths"]
-rows = np.concatenate([np.arange(a, a + n) for a, n in zip(prior["episode_starts"], lens)])
-ep = np.repeat(np.arange(len(lens)), lens)
+rows, ep, _ = training_rows(prior)
 o, a = prior["observations"][prior["obs_index"][rows]], prior["actions"][rows]
 sel = (o[:, bottom] < 0.02) & (o[:, 2] < 0.06) & (o[:, 1] > 0.11) & (o[:, 1] < 0.14)
 print(f"transitions with the bottom drawer closed and the ee in its handle's gap (y 0.11-0.14, z < 0.06): {sel.sum()}")

@@ -10,13 +10,14 @@ press "neutral" (action dimension 7 > 0.5), an action that does nothing there.
 
     PYTHONPATH=.deps/numpy python3 scripts/skill_ends.py runs/drawer_state/data/prior-*.npz runs/drawer_state/data/task-*.npz [POLICY ...]
 """
-import json
 import sys
 
 import numpy as np
 
+from prior_rows import metadata, training_rows
+
 prior, task = np.load(sys.argv[1]), np.load(sys.argv[2])
-meta = json.loads(bytes(prior["metadata"]).decode()) if prior["metadata"].dtype.kind in "uS" else prior["metadata"].item()
+meta = metadata(prior)
 names = [p["name"] for p in meta["policies"]]
 wanted = sys.argv[3:] or ["drawer_open", "close_top_open_bottom"]
 obs = np.concatenate([prior["observations"][prior["obs_index"]], task["observations"][task["obs_index"]]])
@@ -33,7 +34,7 @@ for name in wanted:
     print("  " + " ".join(f"{v:+.3f}" for v in d))
 
 ee, quat_xz = starts[:, 0:3].mean(0), [4, 6]
-rows = np.concatenate([np.arange(a, a + n) for a, n in zip(prior["episode_starts"], prior["episode_lengths"])])
+rows, _, _ = training_rows(prior)
 o = prior["observations"][prior["obs_index"][rows]]
 near = (np.linalg.norm(o[:, 0:3] - ee, axis=1) < 0.01) & (np.abs(o[:, quat_xz]).sum(1) < 0.05)
 press = prior["actions"][rows[near], 7] > 0.5

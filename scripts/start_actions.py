@@ -8,25 +8,22 @@ count per prior skill. A unimodal policy fitted to all of them commands about th
 
     PYTHONPATH=.deps/numpy python3 scripts/start_actions.py runs/drawer_state/data/prior-*.npz runs/drawer_state/data/task-*.npz [DEG]
 """
-import json
 import sys
 
 import numpy as np
 
+from prior_rows import metadata, training_rows
+
 prior, task = np.load(sys.argv[1]), np.load(sys.argv[2])
 deg = float(sys.argv[3]) if len(sys.argv) > 3 else 180.0
-m = prior["metadata"]
-meta = json.loads(bytes(m).decode()) if m.dtype.kind in "uS" else m.item()
+meta = metadata(prior)
 names = [p["name"] for p in meta["policies"]]
 layout = meta["observation_layout"]
 bottom, top = layout.index("bottom_drawer_open_fraction"), layout.index("top_drawer_open_fraction")
 starts = task["observations"][task["obs_index"][task["episode_starts"]]]
 ee, q0 = starts[:, 0:3].mean(0), starts[:, 3:7].mean(0)
 q0 /= np.linalg.norm(q0)
-lens = prior["episode_lengths"]
-rows = np.concatenate([np.arange(a, a + n) for a, n in zip(prior["episode_starts"], lens)])
-ep = np.repeat(np.arange(len(lens)), lens)
-step = np.concatenate([np.arange(n) for n in lens])
+rows, ep, step = training_rows(prior)
 o, a = prior["observations"][prior["obs_index"][rows]], prior["actions"][rows]
 angle = np.degrees(2 * np.arccos(np.minimum(1.0, np.abs(o[:, 3:7] @ q0))))
 sel = (np.linalg.norm(o[:, 0:3] - ee, axis=1) < 0.01) & (angle < deg) & (o[:, bottom] < 0.05) & (o[:, top] < 0.05)
