@@ -168,6 +168,70 @@ fn a_killed_run_resumes_without_redoing_finished_cells() {
 }
 
 #[test]
+fn finished_cells_are_reused_by_configs_with_the_same_settings() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let hash_of = |p: &Path| -> String {
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        v["config_hash"].as_str().unwrap().to_string()
+    };
+    let first = dir.path().join("first.toml");
+    std::fs::write(&first, tiny_config(&out, r#""bc_all""#, "")).unwrap();
+    let (code, _, stderr) = run_experiment(&[first.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    let s0 = out.join("cells/bc_all-s0/result.json");
+    let stamp = std::fs::metadata(&s0).unwrap().modified().unwrap();
+
+    // Another name, a comment, one worker and a third seed: only the new seed trains.
+    let more_text = tiny_config(&out, r#""bc_all""#, "# workers=1").replace("seeds = [0, 1]", "seeds = [0, 1, 2]").replace(r#"name = "tiny""#, r#"name = "tiny_more""#);
+    let more = dir.path().join("more.toml");
+    std::fs::write(&more, &more_text).unwrap();
+    let (code, _, stderr) = run_experiment(&[more.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("2 of 3 cells already finished"), "{stderr}");
+    assert_eq!(std::fs::metadata(&s0).unwrap().modified().unwrap(), stamp, "the finished cell was not redone");
+    assert!(out.join("cells/bc_all-s2/result.json").exists());
+
+    // A record from before the settings hash carries its config file's hash: it is taken when
+    // that file is this config, and stamped with the settings hash.
+    let s1 = out.join("cells/bc_all-s1/result.json");
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&s1).unwrap()).unwrap();
+    v["config_hash"] = format!("{:016x}", cog::experiment::config::fnv1a64(more_text.as_bytes())).into();
+    std::fs::write(&s1, serde_json::to_vec(&v).unwrap()).unwrap();
+    let (code, _, stderr) = run_experiment(&[more.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("3 of 3 cells already finished"), "{stderr}");
+    assert_eq!(hash_of(&s1), hash_of(&s0));
+
+    // A cell folder copied into another run with the same settings is taken as it is.
+    let copied = dir.path().join("copied");
+    std::fs::create_dir_all(copied.join("cells")).unwrap();
+    for sub in ["data", "cells/bc_all-s2"] {
+        std::fs::create_dir_all(copied.join(sub)).unwrap();
+        for f in std::fs::read_dir(out.join(sub)).unwrap() {
+            let f = f.unwrap().path();
+            std::fs::copy(&f, copied.join(sub).join(f.file_name().unwrap())).unwrap();
+        }
+    }
+    let other = dir.path().join("other.toml");
+    std::fs::write(&other, tiny_config(&copied, r#""bc_all""#, "").replace("seeds = [0, 1]", "seeds = [2]")).unwrap();
+    let (code, _, stderr) = run_experiment(&[other.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("1 of 1 cells already finished"), "{stderr}");
+    assert!(copied.join("table.md").exists());
+
+    // A changed learner setting is refused, naming the cell and what to do.
+    let changed = dir.path().join("changed.toml");
+    std::fs::write(&changed, more_text.replace("batch_size = 32", "batch_size = 16")).unwrap();
+    let (code, _, stderr) = run_experiment(&[changed.to_str().unwrap()], &[]);
+    assert_eq!(code, 1, "{stderr}");
+    let line = stderr.trim().lines().last().unwrap();
+    assert!(line.contains("bc_all-s0") && line.contains("other settings") && line.contains("--fresh"), "{stderr}");
+    assert_eq!(std::fs::metadata(&s0).unwrap().modified().unwrap(), stamp, "the refused run changed nothing");
+    assert_eq!(std::fs::read_to_string(out.join("config.toml")).unwrap(), more_text, "the run's config.toml is the last one that ran");
+}
+
+#[test]
 fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("never");

@@ -57,7 +57,7 @@ fn main() -> ExitCode {
     let cells = c.methods.len() * c.seeds.len();
     let summary = format!(
         "{}: task {}, {} observations, {} methods x {} seeds = {cells} cells, {} gradient steps each, \
-         final evaluation {} trials x {} conditions, {} workers, output {}",
+         final evaluation {} trials x {} conditions, {} workers, output {}, settings hash {}",
         loaded.path.display(),
         c.task.name(),
         if c.obs == cog::env::ObsMode::Pixels { "pixel" } else { "state" },
@@ -67,7 +67,8 @@ fn main() -> ExitCode {
         c.eval.final_trials,
         loaded.conditions().len(),
         loaded.workers(),
-        loaded.output_dir().display()
+        loaded.output_dir().display(),
+        loaded.settings_hash
     );
     if cli.check {
         println!("ok: {summary}");

@@ -188,6 +188,12 @@ pub struct Loaded {
     pub text: String,
     /// FNV-1a 64 of the file's bytes, hex.
     pub hash: String,
+    /// FNV-1a 64 of the settings that decide what a cell computes, hex: the parsed config without
+    /// `name`, `output`, `methods`, `seeds`, the worker counts and the rollout recording (each
+    /// cell trains and evaluates alone, seeded by its own seed). A finished cell is reused by any
+    /// config with these settings, so adding a seed or a method trains only the new cells, and
+    /// a cell folder copied from another run with the same settings is taken as it is.
+    pub settings_hash: String,
 }
 
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
@@ -197,6 +203,21 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
     h
+}
+
+/// See `Loaded::settings_hash`.
+fn settings_hash(config: &ExperimentConfig) -> Result<String> {
+    let mut c = config.clone();
+    c.name = String::new();
+    c.output = None;
+    c.methods.clear();
+    c.seeds.clear();
+    c.workers = None;
+    c.data.workers = None;
+    c.eval.rollouts = 0;
+    c.eval.rollout_size = 0;
+    let canonical = serde_json::to_string(&c).map_err(|e| anyhow!("cannot serialise the settings: {e}"))?;
+    Ok(format!("{:016x}", fnv1a64(canonical.as_bytes())))
 }
 
 /// The built-in quickstart config, run by `run-experiment` without an argument.
@@ -223,7 +244,8 @@ impl Loaded {
                 anyhow!("{shown}: {key}: {msg}{at}")
             }
         })?;
-        let loaded = Loaded { config, path: path.to_path_buf(), text: text.to_string(), hash: format!("{:016x}", fnv1a64(text.as_bytes())) };
+        let settings_hash = settings_hash(&config).map_err(|e| anyhow!("{shown}: {e}"))?;
+        let loaded = Loaded { config, path: path.to_path_buf(), text: text.to_string(), hash: format!("{:016x}", fnv1a64(text.as_bytes())), settings_hash };
         loaded.check().map_err(|e| anyhow!("{shown}: {e}"))?;
         Ok(loaded)
     }

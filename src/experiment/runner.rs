@@ -304,6 +304,7 @@ pub fn act_policy(p: &mut crate::learn::Policy, obs: &Observation) -> Result<Act
 /// What a cell's folder holds between runs.
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Progress {
+    /// `Loaded::settings_hash` of the config that computed it (older records: `Loaded::hash`).
     config_hash: String,
     /// 0, or 1 for the CQL phase of bc_init.
     phase: usize,
@@ -325,17 +326,36 @@ impl Cell {
     fn result_path(&self) -> PathBuf {
         self.dir.join("result.json")
     }
-    fn finished(&self, hash: &str) -> Result<Option<CellResult>> {
+    fn finished(&self, loaded: &Loaded) -> Result<Option<CellResult>> {
         let p = self.result_path();
         if !p.exists() {
             return Ok(None);
         }
-        let pr: Progress = serde_json::from_slice(&std::fs::read(&p)?).with_context(|| format!("{}: unreadable", p.display()))?;
-        if pr.config_hash != hash {
-            bail!("{}: from a different config (hash {} vs {hash}); run with --fresh or change `output`", p.display(), pr.config_hash);
+        let mut pr: Progress = serde_json::from_slice(&std::fs::read(&p)?).with_context(|| format!("{}: unreadable", p.display()))?;
+        check_settings(loaded, &pr, &p)?;
+        if pr.config_hash != loaded.settings_hash {
+            // Written before records carried the settings hash: stamp it, so that the cell can
+            // be reused by other configs with the same settings.
+            pr.config_hash = loaded.settings_hash.clone();
+            write_atomic(&p, &serde_json::to_vec_pretty(&pr)?)?;
         }
         Ok(Some(pr.result))
     }
+}
+
+/// Refuses a cell record computed with other settings. Records carry `Loaded::settings_hash`;
+/// those written before it existed carry the hash of their config file's text, which is taken
+/// when it is this config's.
+fn check_settings(loaded: &Loaded, pr: &Progress, path: &Path) -> Result<()> {
+    if pr.config_hash == loaded.settings_hash || pr.config_hash == loaded.hash {
+        return Ok(());
+    }
+    bail!(
+        "{}: trained with other settings (hash {}, this config's {}): a config may add or drop methods and seeds, not change what a cell computes; run with --fresh or change `output`",
+        path.display(),
+        pr.config_hash,
+        loaded.settings_hash
+    )
 }
 
 /// Kill switch for the resume test: exit abruptly after this many checkpoints in this process.
@@ -381,9 +401,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     // Resume from the last checkpoint, if its progress record agrees with it.
     if progress_path.exists() {
         let pr: Progress = serde_json::from_slice(&std::fs::read(&progress_path)?).with_context(|| format!("{}: unreadable", progress_path.display()))?;
-        if pr.config_hash != loaded.hash {
-            bail!("{}: from a different config; run with --fresh or change `output`", progress_path.display());
-        }
+        check_settings(loaded, &pr, &progress_path)?;
         let ck = cell.dir.join(format!("phase{}.ckpt", pr.phase));
         learner = make_learner(loaded, cell.method, pr.phase, cell.seed, obs_dim, &stats)?;
         if ck.exists() && learner.load_checkpoint(&ck).is_ok() && learner.steps() == pr.checkpoint_step {
@@ -444,7 +462,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
                 result.wall_seconds += started.elapsed().as_secs_f64();
                 started = Instant::now();
                 learner.save_checkpoint(&cell.dir.join(format!("phase{phase}.ckpt")))?;
-                let pr = Progress { config_hash: loaded.hash.clone(), phase, checkpoint_step: learner.steps(), result: result.clone() };
+                let pr = Progress { config_hash: loaded.settings_hash.clone(), phase, checkpoint_step: learner.steps(), result: result.clone() };
                 write_atomic(&progress_path, &serde_json::to_vec(&pr)?)?;
                 let n = CHECKPOINTS.fetch_add(1, Ordering::SeqCst) + 1;
                 if kill_after().is_some_and(|k| n >= k) {
@@ -475,7 +493,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
         result.final_eval.insert(c.clone(), FinalEval { trials: cfg.eval.final_trials, successes: k });
     }
     result.wall_seconds += started.elapsed().as_secs_f64();
-    let pr = Progress { config_hash: loaded.hash.clone(), phase, checkpoint_step: learner.steps(), result: result.clone() };
+    let pr = Progress { config_hash: loaded.settings_hash.clone(), phase, checkpoint_step: learner.steps(), result: result.clone() };
     write_atomic(&cell.result_path(), &serde_json::to_vec_pretty(&pr)?)?;
     let fin: Vec<String> = result.final_eval.iter().map(|(c, f)| format!("{}={:.2}", short(c), f.rate())).collect();
     bar.finish_with_message(format!("done: {}", fin.join(" ")));
@@ -518,18 +536,29 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
         }
     }
     std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
-    write_atomic(&out.join("config.toml"), loaded.text.as_bytes())?;
-    let start = Instant::now();
-    crate::device::set_torch_threads(1);
-    let prior = ensure_dataset(loaded, DataKind::Prior, &out, opts.progress)?;
-    let task = ensure_dataset(loaded, DataKind::Task, &out, opts.progress)?;
-    let conditions = loaded.conditions();
     let cells: Vec<Cell> = cfg
         .methods
         .iter()
         .flat_map(|&m| cfg.seeds.iter().map(move |&s| (m, s)))
         .map(|(method, seed)| Cell { method, seed, dir: out.join("cells").join(format!("{}-s{seed}", method.name())) })
         .collect();
+    // Before anything is written: a cell computed with other settings stops the run here.
+    let mut done: BTreeMap<String, CellResult> = BTreeMap::new();
+    let mut todo = Vec::new();
+    for c in &cells {
+        match c.finished(loaded)? {
+            Some(r) => {
+                done.insert(c.name(), r);
+            }
+            None => todo.push(c),
+        }
+    }
+    write_atomic(&out.join("config.toml"), loaded.text.as_bytes())?;
+    let start = Instant::now();
+    crate::device::set_torch_threads(1);
+    let prior = ensure_dataset(loaded, DataKind::Prior, &out, opts.progress)?;
+    let task = ensure_dataset(loaded, DataKind::Task, &out, opts.progress)?;
+    let conditions = loaded.conditions();
     let bars = MultiProgress::new();
     if !opts.progress {
         bars.set_draw_target(indicatif::ProgressDrawTarget::hidden());
@@ -537,17 +566,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     let overall = bars.add(ProgressBar::new(cells.len() as u64));
     overall.set_style(ProgressStyle::with_template("{prefix} [{bar:24}] {pos}/{len} cells  elapsed {elapsed}  eta {eta}").unwrap().progress_chars("=> "));
     overall.set_prefix(format!("{} ({} {}, {} workers)", cfg.name, cfg.task.name(), cfg.obs.name(), loaded.workers()));
-    let mut done: BTreeMap<String, CellResult> = BTreeMap::new();
-    let mut todo = Vec::new();
-    for c in &cells {
-        match c.finished(&loaded.hash)? {
-            Some(r) => {
-                overall.inc(1);
-                done.insert(c.name(), r);
-            }
-            None => todo.push(c),
-        }
-    }
+    overall.inc(done.len() as u64);
     if !done.is_empty() {
         say(&bars, opts.progress, &format!("{} of {} cells already finished; skipping them", done.len(), cells.len()));
     }
