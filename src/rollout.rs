@@ -91,7 +91,9 @@ fn record_episode(env: &mut Environment, actor: &mut dyn Actor, opts: &RolloutOp
     let mut obs = env.reset(&opts.condition, seed)?;
     actor.reset(env, &mut rng)?;
     let names = env.event_names();
-    let mut csv = format!("t,reward,success,{},a0,a1,a2,a3,a4,a5,a6,a7\n", names.join(","));
+    // Each row: the step's outcome (events after it), the state the action was chosen in, the action.
+    let states: Vec<String> = env.state_names().iter().map(|n| format!("s_{n}")).collect();
+    let mut csv = format!("t,reward,success,{},{},a0,a1,a2,a3,a4,a5,a6,a7\n", names.join(","), states.join(","));
     let mut views = Vec::new();
     let mut capture = |env: &mut Environment, t: usize| -> Result<()> {
         let view = env.render_view(opts.view_size)?;
@@ -107,6 +109,7 @@ fn record_episode(env: &mut Environment, actor: &mut dyn Actor, opts: &RolloutOp
     let mut t = 0;
     while t < env.episode_len() {
         let a = actor.act(env, &obs, &mut rng)?;
+        let state: Vec<String> = env.true_state().iter().map(|v| format!("{v:.4}")).collect();
         let step = env.step(&a)?;
         t += 1;
         ret += step.reward;
@@ -114,7 +117,7 @@ fn record_episode(env: &mut Environment, actor: &mut dyn Actor, opts: &RolloutOp
         last = step.success;
         let ev: Vec<String> = step.events.iter().map(|v| format!("{v:.4}")).collect();
         let act: Vec<String> = a.iter().map(|v| format!("{v:.4}")).collect();
-        writeln!(csv, "{t},{},{},{},{}", step.reward, step.success as u8, ev.join(","), act.join(","))?;
+        writeln!(csv, "{t},{},{},{},{},{}", step.reward, step.success as u8, ev.join(","), state.join(","), act.join(","))?;
         obs = step.observation;
         capture(env, t)?;
     }

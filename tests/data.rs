@@ -285,7 +285,20 @@ fn rollouts_write_frames_a_contact_sheet_a_gif_and_a_csv() {
         assert_eq!(&gif[..6], b"GIF89a");
         let csv = std::fs::read_to_string(ep.join("steps.csv")).unwrap();
         assert_eq!(csv.lines().count(), 13, "header + one row per step");
-        assert!(csv.lines().next().unwrap().starts_with("t,reward,success,object_grasped"));
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        assert_eq!(&header[..4], &["t", "reward", "success", "object_grasped"]);
+        // The state each action was chosen in, then the action; the first row's state is the reset's.
+        let first = env.reset("object_in_gripper", e.seed).unwrap();
+        let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(row.len(), header.len());
+        let names = env.state_names();
+        let at = header.iter().position(|h| *h == format!("s_{}", names[0])).expect("state columns");
+        for (i, n) in names.iter().enumerate() {
+            assert_eq!(header[at + i], format!("s_{n}"));
+            let v: f32 = row[at + i].parse().unwrap();
+            assert!((v - first.state[i]).abs() < 1e-4, "{n}: {v} vs {}", first.state[i]);
+        }
+        assert_eq!(header[at + names.len()], "a0");
     }
     let summary = std::fs::read_to_string(dir.path().join("episodes.csv")).unwrap();
     assert_eq!(summary.lines().count(), 3);

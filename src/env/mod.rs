@@ -273,6 +273,12 @@ impl Environment {
     pub fn state_dim(&self) -> usize {
         ROBOT_STATE_DIM + self.task.state_names().len()
     }
+    /// The low-dimensional state now (`state_names` order), whatever the observation mode.
+    pub fn true_state(&self) -> Vec<f32> {
+        let mut s = self.sim.robot_state().to_vec();
+        self.task.state_features(&self.sim, &mut s);
+        s
+    }
 
     /// Starts an episode from a named initial condition; the same seed gives the same episode.
     pub fn reset(&mut self, condition: &str, seed: u64) -> Result<Observation> {
