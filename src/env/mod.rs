@@ -344,10 +344,7 @@ impl Environment {
                 let r = self.agent_view.as_mut().expect("pixel mode has a renderer");
                 r.render_camera_id_into(&mut self.sim.data, self.agent_camera, &mut obs.image)?;
             }
-            ObsMode::State => {
-                obs.state.extend_from_slice(&robot);
-                self.task.state_features(&self.sim, &mut obs.state);
-            }
+            ObsMode::State => obs.state = self.true_state(),
         }
         Ok(obs)
     }

@@ -542,7 +542,8 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
         .flat_map(|&m| cfg.seeds.iter().map(move |&s| (m, s)))
         .map(|(method, seed)| Cell { method, seed, dir: out.join("cells").join(format!("{}-s{seed}", method.name())) })
         .collect();
-    // Before anything is written: a cell computed with other settings stops the run here.
+    // Before the run writes its config or any data: a cell computed with other settings stops it
+    // here (older records of these settings are only stamped, see `Cell::finished`).
     let mut done: BTreeMap<String, CellResult> = BTreeMap::new();
     let mut todo = Vec::new();
     for c in &cells {

@@ -1,0 +1,51 @@
+#!/usr/bin/env python3
+"""How a method's 10-episode evaluations swing late in training, and whether the novel drawer
+conditions swing with the training condition: per cell, each condition's evaluations from step
+FROM on; pooled over the cells, the correlation of the open-drawer rate with the closed-drawer
+and blocked-1 rates, and the closed-drawer rate when the open-drawer rate is low or high.
+
+    python3 scripts/curve_swings.py [--method cog] [--from 40000] results/table1-state/drawer_v9_cog_bc/results.json ...
+
+Standard library only.
+"""
+import argparse
+import json
+import math
+
+CONDS = ["open_drawer", "closed_drawer", "blocked_top_open", "blocked_obstacle"]
+
+
+def corr(a, b):
+    ma, mb = sum(a) / len(a), sum(b) / len(b)
+    cov = sum((x - ma) * (y - mb) for x, y in zip(a, b))
+    va, vb = sum((x - ma) ** 2 for x in a), sum((y - mb) ** 2 for y in b)
+    return cov / math.sqrt(va * vb) if va > 0 and vb > 0 else float("nan")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--method", default="cog")
+    ap.add_argument("--from", dest="start", type=int, default=40000)
+    ap.add_argument("results", nargs="+")
+    args = ap.parse_args()
+    pooled = {c: [] for c in CONDS}
+    for path in args.results:
+        cells = [c for c in json.load(open(path))["cells"] if c["method"] == args.method]
+        for c in cells:
+            pts = [p for p in c["curve"] if p["step"] >= args.start]
+            print(f"{path} {args.method}-s{c['seed']}")
+            for cond in CONDS:
+                v = [p["success"][cond] for p in pts]
+                pooled[cond] += v
+                print(f"  {cond:<17} mean {sum(v) / len(v):.2f}  [{' '.join(f'{x:.1f}' for x in v)}]")
+    o, cl, b1 = pooled["open_drawer"], pooled["closed_drawer"], pooled["blocked_top_open"]
+    print(f"pooled: {len(o)} evaluations from step {args.start}")
+    print(f"  corr(open, closed) {corr(o, cl):.2f}   corr(open, blocked 1) {corr(o, b1):.2f}   corr(closed, blocked 1) {corr(cl, b1):.2f}")
+    for name, keep in [("open < 0.5", lambda x: x < 0.5), ("open >= 0.8", lambda x: x >= 0.8)]:
+        sel = [(y, z) for x, y, z in zip(o, cl, b1) if keep(x)]
+        if sel:
+            print(f"  when {name:<11} (n {len(sel):>2}): closed mean {sum(y for y, _ in sel) / len(sel):.2f}, blocked 1 mean {sum(z for _, z in sel) / len(sel):.2f}")
+
+
+if __name__ == "__main__":
+    main()
