@@ -93,7 +93,6 @@ pub enum Goal {
     Slide { dy: f64, yaw: f64, grip: Grip, until: Check, limit: usize, speed: f64 },
 }
 
-
 /// A move at full speed.
 pub fn mv(to: Point, yaw: f64, grip: Grip, within: f64, limit: usize) -> Goal {
     Goal::Move { to, yaw, grip, within, limit, speed: 1.0 }
