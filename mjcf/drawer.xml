@@ -119,10 +119,14 @@
     <!-- obstruction: bottle-sized cylinder, r 30 mm, 100 mm tall, 250 g (the arm's payload),
          friction 2 (rubbery): with mu 1 or 100 g the hooked drawer simply shoves it aside and opens
          fully; with 250 g / mu 2 the pull stalls at ~40 % open.  Otherwise parked at a
-         random spot off the drawer's path (obstruction_parked_low/high); blocked-2 stands it in front of the bottom handle. -->
+         random spot off the drawer's path (obstruction_parked_low/high); blocked-2 stands it in front of the bottom handle.
+         condim 6 (torsional friction 0.02, rolling 0.002): with condim 3 (no torsional friction at
+         the pads) a held bottle swung about the pads' axis and was set down lying in ~60 % of the
+         scripted moves, and a lying bottle rolled on without resistance, often off the table
+         (results/README.md, scripts version 10). -->
     <body name="obstruction" childclass="scene" pos="0.35 -0.161 0.05">
       <freejoint name="obstruction_free"/>
-      <geom name="obstruction" type="cylinder" size="0.03 0.05" mass="0.25" friction="2 0.005 0.0001" rgba="0.85 0.2 0.2 1"/>
+      <geom name="obstruction" type="cylinder" size="0.03 0.05" mass="0.25" condim="6" friction="2 0.02 0.002" rgba="0.85 0.2 0.2 1"/>
       <site name="obstruction" size="0.004" group="3"/>
     </body>
 

@@ -425,3 +425,41 @@ fn a_drawer_close_never_ends_in_the_handles_gap() {
     assert!(successes >= 10 && closed > 20, "only {successes} of 20 closes succeeded ({closed} steps at the closed drawer): the test does not see their ends");
     assert!(in_gap.is_empty(), "{} of {closed} steps at the closed drawer with the fingers in the handle's gap: {in_gap:#?}", in_gap.len());
 }
+
+/// The bottle moves (`move_obstruction`, from blocked 2) leave the bottle standing where the
+/// openings from the closed drawer start with it: upright (its centre within 3 mm of its resting
+/// height) in the parked box of the scene (`obstruction_parked_low/high`, within 1 cm), so that
+/// the prior data links "move the bottle" to "open the drawer". Scripts version 9 left it so in
+/// 30 % of its successful moves (the others dropped it, tipped, or let it roll off the table,
+/// and COG scored 0 from blocked 2 in every run: results/README.md, scripts version 10);
+/// measured at version 10: ~78 % of 90.
+#[test]
+fn bottle_moves_leave_the_bottle_standing_where_openings_start() {
+    let spec = scripted::spec("move_obstruction").unwrap();
+    let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+    env.set_episode_len(spec.episode_len);
+    let bottle = env.sim.model.body("obstruction").unwrap();
+    let lo = env.sim.model.numeric("obstruction_parked_low").unwrap().to_vec();
+    let hi = env.sim.model.numeric("obstruction_parked_high").unwrap().to_vec();
+    let mut policy = scripted::make("move_obstruction").unwrap();
+    let (mut successes, mut standing, mut elsewhere) = (0usize, 0usize, Vec::new());
+    for seed in 33_000..33_040u64 {
+        env.reset(spec.conditions[0], seed).unwrap();
+        let rest_z = env.sim.data.xpos(bottle)[2];
+        run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed), |_, _| {});
+        if !policy.succeeded(&env) {
+            continue;
+        }
+        successes += 1;
+        let p = env.sim.data.xpos(bottle);
+        let in_box = (0..2).all(|i| p[i] >= lo[i] - 0.01 && p[i] <= hi[i] + 0.01);
+        if in_box && (p[2] - rest_z).abs() < 0.003 {
+            standing += 1;
+        } else {
+            elsewhere.push(format!("seed {seed}: bottle at ({:.3}, {:.3}, {:.3})", p[0], p[1], p[2]));
+        }
+    }
+    println!("{standing} of {successes} successful bottle moves leave it standing in the parked box");
+    assert!(successes >= 30, "only {successes} of 40 bottle moves succeeded");
+    assert!(standing as f64 >= 0.6 * successes as f64, "only {standing} of {successes} successful bottle moves leave the bottle standing in the parked box: {elsewhere:#?}");
+}

@@ -715,15 +715,16 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
 
 /// The prior's successful episodes per skill and initial condition: mean min Q of the data's and
 /// the policy's action at five points of each episode (its first step, a quarter, half and three
-/// quarters of the way, its last step), and the mean length of the translation command (dims 0–2)
-/// at the first state, the data's and the policy's (a policy that does not move at a novel
-/// condition's start cannot begin the skill that starts there), with the policy's mean standard
-/// deviation there (of the Gaussian before the tanh) and min Q at five points of the segment from
-/// the policy's action to the data's.
+/// quarters of the way, its last step), and at the first and the last state the mean length of the
+/// translation command (dims 0–2), the data's and the policy's (a policy that does not move at a
+/// novel condition's start cannot begin the skill that starts there), with the policy's mean
+/// standard deviation there (of the Gaussian before the tanh) and min Q at five points of the
+/// segment from the policy's action to the data's (at the last state: does the actor take the
+/// step into the next skill's start, or does value stop there?).
 fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> Result<String> {
     use std::fmt::Write;
     let mut s = String::new();
-    writeln!(s, "prior data's successful episodes by skill and initial condition: min Q data/policy at steps 0, L/4, L/2, 3L/4, L-1 (L: the script's length); |translation| of the first action, data/policy, the policy's std there, and Q along the segment from the policy's action to the data's")?;
+    writeln!(s, "prior data's successful episodes by skill and initial condition: min Q data/policy at steps 0, L/4, L/2, 3L/4, L-1 (L: the script's length); at the first and the last step, in brackets: |translation| of the action, data/policy, the policy's std there, Q along the segment from the policy's action to the data's, and the mean actions")?;
     let translation = |a: &Tensor| a.narrow(1, 0, 3).square().sum_dim_intlist(1, false, tch::Kind::Float).sqrt().mean(tch::Kind::Float).double_value(&[]);
     for (p, share) in ds.meta.policies.iter().enumerate() {
         for (c, condition) in ds.meta.conditions.iter().enumerate() {
@@ -750,7 +751,9 @@ fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> R
                 let q_mean = |act: &Tensor| l.q_min(&o, act).mean(tch::Kind::Float).double_value(&[]);
                 let (qd, qp) = (q_mean(&a), q_mean(&pi));
                 let _ = write!(s, " {qd:.1}/{qp:.1}");
-                if k == 0 {
+                // At the first step (can the skill begin?) and the last (does the actor take the
+                // step that leaves the skill for the next one?).
+                if k == 0 || k == 4 {
                     let std = dist.log_std.exp().mean(tch::Kind::Float).double_value(&[]);
                     // Q on the segment from the policy's action (qp) to the data's (qd): a dip
                     // between them is a valley the actor's gradient cannot cross.

@@ -120,7 +120,9 @@ pub fn move_obstruction(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, 
     g.above_z = uniform(rng, 0.14, 0.16);
     let mut goals = motion::grasp(&g);
     let xy = [uniform(rng, lo[0], hi[0]), uniform(rng, lo[1], hi[1])];
-    goals.extend(put_down(xy, g.yaw, 0.16, g.grasp_z + 0.008, gauss(rng, 0.012, 0.004, 0.004, 0.02), 4));
+    // Stood up where the openings' starts park it (results/README.md, scripts version 10).
+    let rest_z = env.sim.data.xpos(bottle)[2];
+    goals.extend(motion::put_down_body(bottle, xy, rest_z, uniform(rng, 0.07, 0.09), g.yaw, gauss(rng, 0.004, 0.002, 0.001, 0.008), 4, g.above_z));
     (finish(goals, Grip::Open), Check::Event("obstruction_cleared"))
 }
 

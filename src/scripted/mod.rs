@@ -73,7 +73,11 @@ pub const NAMES: &[&str] = &[
 ///    observed state), not after a travel drawn per episode.
 /// 9: closing the bottom drawer pushes its bar from in front instead of from inside the gap
 ///    behind it (where openings start their pull).
-pub const SCRIPTS_VERSION: u32 = 9;
+/// 10: the bottle moves set the bottle down standing in the parked box (aimed at where the
+///    bottle lands, lowered until it touches down, fingers raised clear before neutral), and the
+///    bottle has torsional and rolling friction (condim 6 in mjcf/drawer.xml), so that the moves
+///    end where the openings from the closed drawer start.
+pub const SCRIPTS_VERSION: u32 = 10;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data

@@ -71,6 +71,10 @@ pub enum Point {
     Site { site: usize, offset: [f64; 3], z: Option<f64> },
     /// Where the end-effector was when this goal began, plus an offset.
     Anchor { offset: [f64; 3], z: Option<f64> },
+    /// The end-effector point that brings held `body`'s position to `to`: `to` plus the
+    /// end-effector's current offset from the body (what a grasp off the body's centre, or a slip
+    /// in the fingers, adds to a put-down).
+    Carried { body: usize, to: [f64; 3] },
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -114,6 +118,10 @@ pub fn resolve(env: &Environment, p: &Point, anchor: [f64; 3]) -> [f64; 3] {
         Point::Body { body, offset, z } => (env.sim.data.xpos(body), offset, z),
         Point::Site { site, offset, z } => (env.sim.data.site_xpos(site), offset, z),
         Point::Anchor { offset, z } => (anchor, offset, z),
+        Point::Carried { body, to } => {
+            let (e, b) = (ee(env), env.sim.data.xpos(body));
+            return [to[0] + e[0] - b[0], to[1] + e[1] - b[1], to[2] + e[2] - b[2]];
+        }
     };
     let mut out = [base[0] + offset[0], base[1] + offset[1], base[2] + offset[2]];
     if let Some(z) = z {
@@ -365,6 +373,21 @@ pub fn grasp(g: &GraspParams) -> Vec<Goal> {
         Goal::Move { to: above_body(g.body, g.aim, g.grasp_z), yaw: g.yaw, grip: Grip::Open, within: g.close_within, limit: 10, speed: 0.6 },
         Goal::Wait { grip: Grip::Close, steps: g.squeeze },
         mv(vertical(g.lift_z), g.yaw, Grip::Close, 0.02, 8),
+    ]
+}
+
+/// Set held `body` down standing at `xy`, its centre at `rest_z` when it stands on the table:
+/// carry it with its centre `lift` above that, lower it until it touches down (the target lies
+/// 5 mm below its resting height, so the gripper opens within `open_within` of touching down or
+/// after the move's last step), open, wait `settle` steps, then rise straight up to `retreat_z`
+/// before anything else, so that the fingers clear a tall body's top. Aimed at where the body
+/// goes, not the end-effector: [`Point::Carried`].
+pub fn put_down_body(body: usize, xy: [f64; 2], rest_z: f64, lift: f64, yaw: f64, open_within: f64, settle: usize, retreat_z: f64) -> Vec<Goal> {
+    vec![
+        mv(Point::Carried { body, to: [xy[0], xy[1], rest_z + lift] }, yaw, Grip::Close, 0.025, 14),
+        mv(Point::Carried { body, to: [xy[0], xy[1], rest_z - 0.005] }, yaw, Grip::Close, open_within + 0.005, 10),
+        Goal::Wait { grip: Grip::Open, steps: settle },
+        mv(Point::Anchor { offset: [0.0; 3], z: Some(retreat_z) }, yaw, Grip::Open, 0.015, 6),
     ]
 }
 
