@@ -129,6 +129,14 @@ fn a_tiny_experiment_runs_end_to_end() {
     assert!(o.status.success() && text.contains("cog-s1 at step") && text.contains("prior data") && text.contains("task data") && text.contains(" t0 "), "{text}{}", String::from_utf8_lossy(&o.stderr));
     assert!(text.contains("grasp decisions") && text.contains("Q(pi, close)"), "{text}");
     assert!(text.contains("successful episodes by skill and initial condition"), "{text}");
+    // --skill adds one prior policy's step-by-step profile; a policy the prior lacks is an error naming those it has.
+    let o = Command::new(env!("CARGO_BIN_EXE_cog")).args(["q-profile", cfg.to_str().unwrap(), "--seed", "1", "--skill", "grasp"]).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && text.contains("grasp's ") && text.contains("step by step back from the script's end"), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(env!("CARGO_BIN_EXE_cog")).args(["q-profile", cfg.to_str().unwrap(), "--seed", "1", "--skill", "move_obstruction"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--skill move_obstruction: not a policy of the prior data") && err.contains("grasp"), "{err}");
     let o = Command::new(env!("CARGO_BIN_EXE_cog")).args(["q-profile", cfg.to_str().unwrap(), "--method", "bc_all"]).output().unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not an RL method"), "{}", String::from_utf8_lossy(&o.stderr));

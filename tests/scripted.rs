@@ -72,7 +72,7 @@ fn run(name: &str, n: usize, base: u64) -> Tally {
 }
 
 /// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2,
-/// scripts version 9.
+/// scripts version 10.
 const MEASURED: &[(&str, f64)] = &[
     ("grasp", 0.79),
     ("pick_place", 0.67),
@@ -81,10 +81,10 @@ const MEASURED: &[(&str, f64)] = &[
     ("drawer_close", 1.00),
     ("top_drawer_close", 0.97),
     ("close_top_open_bottom", 0.78),
-    ("move_obstruction", 0.94),
-    ("grasp_distractor", 0.38),
-    ("pick_place_distractor", 0.46),
-    ("unhelpful", 0.48),
+    ("move_obstruction", 0.89),
+    ("grasp_distractor", 0.37),
+    ("pick_place_distractor", 0.47),
+    ("unhelpful", 0.51),
     ("take_target", 0.72),
 ];
 /// Band around the measured rate that the 50-episode runs must fall in.

@@ -152,6 +152,11 @@ enum Command {
         method: String,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Also print, step by step and counted back from each episode's script end, min Q of the
+        /// data's and the policy's action along this prior policy's successful episodes (e.g.
+        /// move_obstruction): where along a skill the value stops.
+        #[arg(long)]
+        skill: Option<String>,
     },
     /// Measure speed on this machine (one thread) and print a table.
     #[command(subcommand)]
@@ -412,11 +417,11 @@ fn main() -> ExitCode {
         Command::Collect { task, kind, obs, transitions, seed, policies, episode_len, workers, out } => {
             collect(task, kind, obs, transitions, seed, policies, episode_len, workers, &out)
         }
-        Command::QProfile { config, method, seed } => (|| {
+        Command::QProfile { config, method, seed, skill } => (|| {
             let loaded = cog::experiment::config::Loaded::from_file(&config)?;
             let m: cog::experiment::config::Method = serde_json::from_value(serde_json::Value::String(method.clone()))
                 .map_err(|_| anyhow::anyhow!("--method {method}: unknown (valid: cog, no_prior, bc_init, sac)"))?;
-            print!("{}", cog::experiment::runner::q_profile(&loaded, m, seed)?);
+            print!("{}", cog::experiment::runner::q_profile(&loaded, m, seed, skill.as_deref())?);
             Ok(())
         })(),
         Command::Eval { checkpoint, task, condition, trials, seed, episode_len, rollouts, rollout_episodes } => {

@@ -41,6 +41,8 @@ pub const NEUTRAL_PERIODS: f64 = 8.5;
 pub const ACTION_DIM: usize = 8;
 /// The gripper's action dimension: > 0.5 opens, < -0.5 closes, in between keeps the latch.
 pub const GRIPPER_ACTION: usize = 6;
+/// The "neutral" action dimension: > 0.5 sends the arm to its neutral pose (`NEUTRAL_PERIODS`).
+pub const NEUTRAL_ACTION: usize = 7;
 pub const ROBOT_STATE_DIM: usize = 9;
 pub const ROBOT_STATE_NAMES: [&str; ROBOT_STATE_DIM] =
     ["ee_x", "ee_y", "ee_z", "ee_qw", "ee_qx", "ee_qy", "ee_qz", "finger_opening", "gripper_open"];
@@ -307,7 +309,7 @@ impl Environment {
             }
             a[i] = (v as f64).clamp(-1.0, 1.0);
         }
-        let neutral = a[7] > 0.5;
+        let neutral = a[NEUTRAL_ACTION] > 0.5;
         let sim = &mut self.sim;
         sim.robot.command(&sim.data, &a);
         let substeps = if neutral { (self.substeps as f64 * NEUTRAL_PERIODS).round() as usize } else { self.substeps };

@@ -654,7 +654,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
 /// value reach the prior data's states?). Returns lines of text: for the prior and the task data,
 /// split by whether the episode's script reached its goal, the mean min_j Q_j(s_t, a_t) of the
 /// dataset actions at each step t of the scripts, and the mean of min_j Q_j(s_t, π(s_t)).
-pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
+pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>) -> Result<String> {
     use std::fmt::Write;
     if !method.is_rl() {
         bail!("{}: not an RL method (no Q-function); choose cog, no_prior, bc_init or sac", method.name());
@@ -672,6 +672,16 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
         bail!("{}: no checkpoint (run the experiment first)", ck.display());
     }
     let (prior, task) = (ensure_dataset(loaded, DataKind::Prior, &out, false)?, ensure_dataset(loaded, DataKind::Task, &out, false)?);
+    let skill_index = match skill {
+        Some(name) => match prior.meta.policies.iter().position(|p| p.name == name) {
+            Some(i) => Some(i),
+            None => bail!(
+                "--skill {name}: not a policy of the prior data (its policies: {})",
+                prior.meta.policies.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ")
+            ),
+        },
+        None => None,
+    };
     let stats = obs_stats(method, &prior, &task);
     let Learner::Ac(mut l) = make_learner(loaded, method, phase, seed, task.meta.state_dim(), &stats)? else {
         bail!("{}: phase {phase} is not an RL phase", cell.name());
@@ -699,6 +709,9 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64) -> Result<String> {
     }
     // Per prior skill and initial condition: where the stitched chain has to go through.
     s.push_str(&skill_profile(&l, &prior)?);
+    if let Some(p) = skill_index {
+        s.push_str(&skill_steps(&l, &prior, p)?);
+    }
     // Where stitching must pass: the task's first state, which the prior's skills end in.
     let starts: Vec<usize> = (0..task.meta.episodes).map(|e| task.episode_range(e, true).start).collect();
     let (o, a) = transitions(&task, &starts, l.device);
@@ -763,6 +776,33 @@ fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> R
             }
             s.push('\n');
         }
+    }
+    Ok(s)
+}
+
+/// One prior policy's successful episodes step by step, counted back from each episode's script
+/// end (k = 0: its last step): mean min Q of the data's and the policy's action, the mean
+/// distance between the two actions, and the data's mean gripper and "neutral" commands.
+fn skill_steps(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset, policy: usize) -> Result<String> {
+    use crate::env::{GRIPPER_ACTION, NEUTRAL_ACTION};
+    use std::fmt::Write;
+    let eps: Vec<usize> = (0..ds.meta.episodes)
+        .filter(|&e| ds.episode_policy[e] as usize == policy && ds.episode_success[e] != 0 && !ds.episode_range(e, true).is_empty())
+        .collect();
+    let mut s = String::new();
+    writeln!(s, "{}'s {} successful episodes, step by step back from the script's end (k = 0: last step): k | episodes | min Q data / policy | |a_data - a_policy| | data gripper, neutral", ds.meta.policies[policy].name, eps.len())?;
+    let k_max = eps.iter().map(|&e| ds.episode_range(e, true).len()).max().unwrap_or(0);
+    for k in 0..k_max {
+        let rows: Vec<usize> = eps.iter().map(|&e| ds.episode_range(e, true)).filter(|r| k < r.len()).map(|r| r.end - 1 - k).collect();
+        if rows.len() * 2 < eps.len() {
+            break; // fewer than half the episodes are this long
+        }
+        let (o, a) = transitions(ds, &rows, l.device);
+        let pi = l.act_deterministic(&o);
+        let q = |act: &Tensor| l.q_min(&o, act).mean(tch::Kind::Float).double_value(&[]);
+        let dist = (&a - &pi).square().sum_dim_intlist(1, false, tch::Kind::Float).sqrt().mean(tch::Kind::Float).double_value(&[]);
+        let col = |i: usize| a.narrow(1, i as i64, 1).mean(tch::Kind::Float).double_value(&[]);
+        writeln!(s, "{k} | {} | {:.1} / {:.1} | {dist:.2} | {:+.2}, {:+.2}", rows.len(), q(&a), q(&pi), col(GRIPPER_ACTION), col(NEUTRAL_ACTION))?;
     }
     Ok(s)
 }
