@@ -221,10 +221,7 @@ fn trace() {
 fn gripper_commands_only_where_the_latch_changes() {
     use cog::env::GRIPPER_ACTION;
     for (name, want_close, want_open) in [("grasp", 1, 0), ("place", 0, 1)] {
-        let spec = scripted::spec(name).unwrap();
-        let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
-        env.set_episode_len(spec.episode_len);
-        let mut policy = scripted::make(name).unwrap();
+        let (spec, mut env, mut policy) = script_env(name);
         for e in 0..6u64 {
             env.reset(spec.conditions[0], 500 + e).unwrap();
             let mut rng = ChaCha8Rng::seed_from_u64(e);
@@ -250,6 +247,15 @@ fn gripper_commands_only_where_the_latch_changes() {
 /// offset from site ee where the grasp scripts finish (arm back at neutral, waist 0) and where
 /// the condition's set-up puts it agree in mean (3 mm) and spread, and the set-up's cube stays
 /// held. (This is how the scene's `held_offset_*` numbers were measured, over the prior data.)
+/// A scripted policy by name, its spec, and a state-mode environment of its task with the
+/// policy's episode length.
+fn script_env(name: &str) -> (scripted::PolicySpec, Environment, Box<dyn scripted::Policy>) {
+    let spec = scripted::spec(name).unwrap();
+    let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+    env.set_episode_len(spec.episode_len);
+    (spec, env, scripted::make(name).unwrap())
+}
+
 /// Runs `policy` from the episode `env` was just reset to until its script ends (or the episode
 /// is truncated), with the collection's policy seed for `seed`.
 fn run_script(env: &mut Environment, policy: &mut dyn scripted::Policy, seed: u64) {
@@ -278,10 +284,7 @@ fn held_cube_starts_where_scripted_grasps_leave_it() {
         let m = v.iter().sum::<f64>() / v.len() as f64;
         (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt())
     };
-    let spec = scripted::spec("grasp").unwrap();
-    let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
-    env.set_episode_len(spec.episode_len);
-    let mut policy = scripted::make("grasp").unwrap();
+    let (_, mut env, mut policy) = script_env("grasp");
     let (mut along, mut down) = (vec![], vec![]);
     for seed in 20_000..20_060u64 {
         env.reset("object_on_table", seed).unwrap();
@@ -327,10 +330,7 @@ fn drawer_skills_end_back_at_neutral() {
     let mut short = Vec::new();
     let mut worst = (0.0f64, 0.0f64);
     for name in ["drawer_open", "drawer_close", "top_drawer_close", "move_obstruction"] {
-        let spec = scripted::spec(name).unwrap();
-        let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
-        env.set_episode_len(spec.episode_len);
-        let mut policy = scripted::make(name).unwrap();
+        let (spec, mut env, mut policy) = script_env(name);
         for k in 0..3u64 {
             let seed = 30_000 + k;
             env.reset(spec.conditions[k as usize % spec.conditions.len()], seed).unwrap();
@@ -366,10 +366,7 @@ fn drawer_pulls_and_pushes_end_at_the_end_stop() {
     let mut drag_sum = 0.0f64;
     let mut dragging = Vec::new();
     for (name, open) in [("drawer_open", true), ("drawer_close", false), ("close_top_open_bottom", true)] {
-        let spec = scripted::spec(name).unwrap();
-        let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
-        env.set_episode_len(spec.episode_len);
-        let mut policy = scripted::make(name).unwrap();
+        let (spec, mut env, mut policy) = script_env(name);
         for seed in 31_000..31_020u64 {
             env.reset(spec.conditions[0], seed).unwrap();
             run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed), |env, a| {
@@ -402,11 +399,8 @@ fn drawer_pulls_and_pushes_end_at_the_end_stop() {
 /// and the end-effector within 1.5 cm (y) and below 6 cm of the hook point in the gap.
 #[test]
 fn a_drawer_close_never_ends_in_the_handles_gap() {
-    let spec = scripted::spec("drawer_close").unwrap();
-    let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
-    env.set_episode_len(spec.episode_len);
+    let (spec, mut env, mut policy) = script_env("drawer_close");
     let hook = env.sim.model.site("bottom_handle_hook").unwrap();
-    let mut policy = scripted::make("drawer_close").unwrap();
     let (mut closed, mut in_gap, mut successes) = (0usize, Vec::new(), 0usize);
     for seed in 32_000..32_020u64 {
         env.reset(spec.conditions[0], seed).unwrap();
@@ -435,13 +429,10 @@ fn a_drawer_close_never_ends_in_the_handles_gap() {
 /// measured at version 10: ~78 % of 90.
 #[test]
 fn bottle_moves_leave_the_bottle_standing_where_openings_start() {
-    let spec = scripted::spec("move_obstruction").unwrap();
-    let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
-    env.set_episode_len(spec.episode_len);
+    let (spec, mut env, mut policy) = script_env("move_obstruction");
     let bottle = env.sim.model.body("obstruction").unwrap();
     let lo = env.sim.model.numeric("obstruction_parked_low").unwrap().to_vec();
     let hi = env.sim.model.numeric("obstruction_parked_high").unwrap().to_vec();
-    let mut policy = scripted::make("move_obstruction").unwrap();
     let (mut successes, mut standing, mut elsewhere) = (0usize, 0usize, Vec::new());
     for seed in 33_000..33_040u64 {
         env.reset(spec.conditions[0], seed).unwrap();
