@@ -5,9 +5,10 @@ openings from the closed drawer (`drawer_open` episodes), whose bottle stands in
 (`obstruction_parked_low/high` in mjcf/drawer.xml). A bottle move links to an opening only if it
 leaves the bottle where the openings start: standing (z within 3 mm of its upright height) in that
 box (within 1 cm of it). Also the standardised distance from each move's end to the nearest
-opening's start, against that between openings' starts.
+opening's start, against that between openings' starts, in the scale COG's inputs are
+standardised by (both datasets' observations).
 
-    PYTHONPATH=.deps/numpy python3 scripts/bottle_ends.py runs/drawer_state/data/prior-*.npz
+    PYTHONPATH=.deps/numpy python3 scripts/bottle_ends.py runs/drawer_state/data/prior-*.npz runs/drawer_state/data/task-*.npz
 """
 import os
 import re
@@ -15,13 +16,12 @@ import sys
 
 import numpy as np
 
-from prior_rows import metadata
+from prior_rows import input_sd, metadata
 
-prior = np.load(sys.argv[1])
+prior, task = np.load(sys.argv[1]), np.load(sys.argv[2])
 meta = metadata(prior)
 names, conds, layout = [p["name"] for p in meta["policies"]], meta["conditions"], meta["observation_layout"]
-obs = prior["observations"][prior["obs_index"]]
-sd = np.maximum(obs.std(0), 1e-2)  # ObsNorm's floor (src/learn/nets.rs)
+sd = input_sd(prior, task)
 bottle = [layout.index(n) for n in ("obstruction_x", "obstruction_y", "obstruction_z")]
 
 

@@ -14,14 +14,13 @@ import sys
 
 import numpy as np
 
-from prior_rows import metadata, training_rows
+from prior_rows import input_sd, metadata, training_rows
 
 prior, task = np.load(sys.argv[1]), np.load(sys.argv[2])
 meta = metadata(prior)
 names = [p["name"] for p in meta["policies"]]
 wanted = sys.argv[3:] or ["drawer_open", "close_top_open_bottom"]
-obs = np.concatenate([prior["observations"][prior["obs_index"]], task["observations"][task["obs_index"]]])
-sd = np.maximum(obs.std(0), 1e-2)  # ObsNorm's floor (src/learn/nets.rs)
+sd = input_sd(prior, task)
 starts = task["observations"][task["obs_index"][task["episode_starts"]]]
 ok = prior["episode_success"].astype(bool)
 for name in wanted:
