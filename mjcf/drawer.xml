@@ -153,6 +153,12 @@
   </contact>
 
   <custom>
+    <!-- neutral arm pose (waist shoulder elbow forearm_roll wrist_angle wrist_rotate), as the
+         keyframes: ee at (0.28, 0, 0.17) pointing straight down, fingers opening along x (yaw
+         +90°, wrist_rotate −90°), the orientation every drawer skill works in (the bar handles,
+         the bottle, the target), so that no skill turns the wrist 90° and back (scripts
+         version 11: results/README.md, session 11) -->
+    <numeric name="neutral_qpos" data="0 -0.0673 0.2176 0 1.4205 -1.5708"/>
     <numeric name="workspace_low" data="0.20 -0.18 0.02"/>
     <numeric name="workspace_high" data="0.38 0.18 0.18"/>
     <!-- slide travel counted as fully open (both drawers); opened fraction = q / this -->
@@ -182,28 +188,28 @@
     <!-- qpos: 6 arm, 2 fingers, bottom_drawer_slide, top_drawer_slide, then free joints
          target_object, obstruction, distractor_0, distractor_1 (pos xyz + quat wxyz each) -->
     <key name="neutral"
-         qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0 0
+         qpos="0 -0.0673 0.2176 0 1.4205 -1.5708 0.037 0.037  0 0
                0.33 0.205 0.0275 1 0 0 0   0.35 -0.161 0.05 1 0 0 0
                0.35 -0.05 0.02 1 0 0 0     0.35 -0.10 0.015 1 0 0 0"
-         ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
+         ctrl="0 -0.0673 0.2176 0 1.4205 -1.5708 0.037"/>
     <!-- training condition: bottom drawer fully open, target in it at (0.33, 0.105) -->
     <key name="open_drawer"
-         qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0.10 0
+         qpos="0 -0.0673 0.2176 0 1.4205 -1.5708 0.037 0.037  0.10 0
                0.33 0.105 0.0275 1 0 0 0   0.35 -0.161 0.05 1 0 0 0
                0.35 -0.05 0.02 1 0 0 0     0.35 -0.10 0.015 1 0 0 0"
-         ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
+         ctrl="0 -0.0673 0.2176 0 1.4205 -1.5708 0.037"/>
     <!-- "neutral" above is the closed-drawer condition -->
     <!-- blocked 1: top drawer open, its floor over the bottom drawer's handle -->
     <key name="blocked_top"
-         qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0 0.10
+         qpos="0 -0.0673 0.2176 0 1.4205 -1.5708 0.037 0.037  0 0.10
                0.33 0.205 0.0275 1 0 0 0   0.35 -0.161 0.05 1 0 0 0
                0.35 -0.05 0.02 1 0 0 0     0.35 -0.10 0.015 1 0 0 0"
-         ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
+         ctrl="0 -0.0673 0.2176 0 1.4205 -1.5708 0.037"/>
     <!-- blocked 2: bottle in front of the closed bottom drawer's handle (obstruction_blocking) -->
     <key name="blocked_obstruction"
-         qpos="0 -0.0673 0.2176 0 1.4205 0 0.037 0.037  0 0
+         qpos="0 -0.0673 0.2176 0 1.4205 -1.5708 0.037 0.037  0 0
                0.33 0.205 0.0275 1 0 0 0   0.33 0.055 0.05 1 0 0 0
                0.35 -0.05 0.02 1 0 0 0     0.35 -0.10 0.015 1 0 0 0"
-         ctrl="0 -0.0673 0.2176 0 1.4205 0 0.037"/>
+         ctrl="0 -0.0673 0.2176 0 1.4205 -1.5708 0.037"/>
   </keyframe>
 </mujoco>

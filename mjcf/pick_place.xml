@@ -60,6 +60,9 @@
   </worldbody>
 
   <custom>
+    <!-- neutral arm pose (waist shoulder elbow forearm_roll wrist_angle wrist_rotate), as the
+         keyframes: ee at (0.28, 0, 0.17) pointing straight down, fingers opening along y -->
+    <numeric name="neutral_qpos" data="0 -0.0673 0.2176 0 1.4205 0"/>
     <!-- end-effector (site ee) box, world coordinates: reachable pointing down everywhere -->
     <numeric name="workspace_low" data="0.20 -0.18 0.02"/>
     <numeric name="workspace_high" data="0.38 0.18 0.18"/>

@@ -149,8 +149,7 @@
     <!-- gripper actuator targets for "open" / "closed" (see header) -->
     <numeric name="gripper_open" data="0.037"/>
     <numeric name="gripper_closed" data="0"/>
-    <!-- neutral arm pose (waist shoulder elbow forearm_roll wrist_angle wrist_rotate):
-         ee at (0.28, 0, 0.17) pointing straight down, fingers opening along y -->
-    <numeric name="neutral_qpos" data="0 -0.0673 0.2176 0 1.4205 0"/>
+    <!-- The neutral arm pose, numeric "neutral_qpos" (waist shoulder elbow forearm_roll
+         wrist_angle wrist_rotate), is the scene's: each scene sets it with its keyframes. -->
   </custom>
 </mujoco>

@@ -277,7 +277,8 @@ fn a_neutral_step_brings_the_arm_more_than_half_way_home() {
     let err = |env: &Environment| env.sim.robot.neutral_error(&env.sim.data);
     let start = ee(&env);
     let mut turn: Action = [0.0; 8];
-    turn[5] = 0.9; // 9° of yaw per step
+    // 9° of yaw per step, away from the drawer scene's neutral yaw (+90°, at the +1.6 rad limit).
+    turn[5] = -0.9;
     for _ in 0..10 {
         env.step(&turn).unwrap();
     }
@@ -293,4 +294,17 @@ fn a_neutral_step_brings_the_arm_more_than_half_way_home() {
     println!("max joint error from neutral: {away:.3} rad, after one press {one:.3}, after two {two:.3}");
     assert!(one < 0.5 * away, "one press: {one:.3} rad left of {away:.3}");
     assert!(two < 0.05, "two presses: {two:.3} rad left");
+}
+
+/// Each scene's neutral pose points the gripper straight down, with the fingers opening along y in
+/// pick-place and along x (yaw +90°, the drawer skills' orientation) in the drawer scene, and the
+/// scripted returns to neutral aim at that yaw (`Robot::neutral_yaw`).
+#[test]
+fn neutral_yaw_is_the_scenes() {
+    use cog::env::{Environment, ObsMode, TaskKind};
+    for (task, want) in [(TaskKind::PickPlace, 0.0), (TaskKind::Drawer, std::f64::consts::FRAC_PI_2)] {
+        let env = Environment::new(task, ObsMode::State).unwrap();
+        let yaw = env.sim.robot.neutral_yaw;
+        assert!((yaw - want).abs() < 1e-3, "{}: neutral yaw {yaw}, expected {want}", task.name());
+    }
 }

@@ -72,20 +72,20 @@ fn run(name: &str, n: usize, base: u64) -> Tally {
 }
 
 /// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2,
-/// scripts version 10.
+/// scripts version 11 (pick-place's unchanged since version 10).
 const MEASURED: &[(&str, f64)] = &[
     ("grasp", 0.79),
     ("pick_place", 0.67),
     ("place", 0.97),
-    ("drawer_open", 0.71),
-    ("drawer_close", 1.00),
-    ("top_drawer_close", 0.97),
-    ("close_top_open_bottom", 0.78),
-    ("move_obstruction", 0.89),
-    ("grasp_distractor", 0.37),
-    ("pick_place_distractor", 0.47),
-    ("unhelpful", 0.51),
-    ("take_target", 0.72),
+    ("drawer_open", 0.79),
+    ("drawer_close", 0.99),
+    ("top_drawer_close", 0.95),
+    ("close_top_open_bottom", 0.76),
+    ("move_obstruction", 0.91),
+    ("grasp_distractor", 0.41),
+    ("pick_place_distractor", 0.49),
+    ("unhelpful", 0.45),
+    ("take_target", 0.73),
 ];
 /// Band around the measured rate that the 50-episode runs must fall in.
 const BAND: f64 = 0.15;
@@ -453,4 +453,108 @@ fn bottle_moves_leave_the_bottle_standing_where_openings_start() {
     println!("{standing} of {successes} successful bottle moves leave it standing in the parked box");
     assert!(successes >= 30, "only {successes} of 40 bottle moves succeeded");
     assert!(standing as f64 >= 0.6 * successes as f64, "only {standing} of {successes} successful bottle moves leave the bottle standing in the parked box: {elsewhere:#?}");
+}
+
+/// Runs the scripts `names` one after another from `condition` in one episode without a step
+/// limit, each to its end (its return to neutral included) and the next from where it stopped,
+/// stopping after a script that fails: the step at which the task first succeeds (`None` if it
+/// never does) and each script's length.
+fn chain(env: &mut Environment, condition: &str, names: &[&str], seed: u64) -> (Option<usize>, Vec<usize>) {
+    env.set_episode_len(1_000);
+    env.reset(condition, seed).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    let (mut first_success, mut lengths) = (None, Vec::new());
+    for name in names {
+        let mut policy = scripted::make(name).unwrap();
+        policy.reset(env, &mut rng);
+        let t0 = env.t();
+        while !policy.finished() {
+            let a = policy.act(env, &mut rng);
+            let s = env.step(&a).unwrap();
+            if s.success && first_success.is_none() {
+                first_success = Some(env.t());
+            }
+            if s.truncated {
+                return (first_success, lengths);
+            }
+        }
+        lengths.push(env.t() - t0);
+        if !policy.succeeded(env) {
+            break;
+        }
+    }
+    (first_success, lengths)
+}
+
+/// The chains of skills COG composes from the drawer's novel conditions fit the paper's 80-step
+/// evaluation: most successful chains from the closed drawer and blocked 1, and a good part of
+/// those from blocked 2, first succeed within 80 steps. At scripts version 10 (every drawer
+/// skill turned the wrist 90° and back) none from blocked 1 or 2 did: 90–110 and 131–157 steps
+/// (results/README.md, session 11); version 11: closed 37–55, blocked 1 49–69, blocked 2 72–94.
+#[test]
+fn drawer_skill_chains_fit_the_evaluation() {
+    let mut env = Environment::new(cog::env::TaskKind::Drawer, ObsMode::State).unwrap();
+    let horizon = cog::env::TaskKind::Drawer.episode_len();
+    for (condition, names, share) in [
+        ("closed_drawer", &["drawer_open", "take_target"][..], 0.9),
+        ("blocked_top_open", &["close_top_open_bottom", "take_target"][..], 0.9),
+        ("blocked_obstacle", &["move_obstruction", "drawer_open", "take_target"][..], 0.3),
+    ] {
+        let steps: Vec<usize> = (41_000..41_020).filter_map(|seed| chain(&mut env, condition, names, seed).0).collect();
+        let fit = steps.iter().filter(|&&t| t <= horizon).count();
+        assert!(steps.len() >= 5, "{condition}: only {} of 20 chains succeeded", steps.len());
+        assert!(fit as f64 >= share * steps.len() as f64, "{condition}: {fit} of {} successful chains first succeed within {horizon} steps: {steps:?}", steps.len());
+    }
+}
+
+/// The prior's skills chained as COG must chain them from each initial condition, each script run
+/// to its end (its return to neutral included) and the next started where it stopped, in one
+/// episode without a step limit: at which step the task first succeeds (the target taken out of
+/// the drawer; the object in the tray), against the paper's evaluation length (80 steps for the
+/// drawer, 40 for pick-place). Prints, per chain, the successful chains' first-success steps
+/// (median, range), how many fit in the evaluation, and each script's median length.
+/// `SCRIPTED_EPISODES=40 cargo test --release --test scripted -- --ignored --nocapture chain_lengths`
+#[test]
+#[ignore]
+fn chain_lengths() {
+    let n: u64 = std::env::var("SCRIPTED_EPISODES").ok().and_then(|v| v.parse().ok()).unwrap_or(40);
+    use cog::env::TaskKind::{Drawer, PickPlace};
+    let chains: &[(cog::env::TaskKind, &str, &[&str])] = &[
+        (PickPlace, "object_in_gripper", &["place"]),
+        (PickPlace, "object_on_table", &["grasp", "place"]),
+        (Drawer, "open_drawer", &["take_target"]),
+        (Drawer, "closed_drawer", &["drawer_open", "take_target"]),
+        (Drawer, "blocked_top_open", &["close_top_open_bottom", "take_target"]),
+        (Drawer, "blocked_top_open", &["top_drawer_close", "drawer_open", "take_target"]),
+        (Drawer, "blocked_obstacle", &["move_obstruction", "drawer_open", "take_target"]),
+    ];
+    for &(task, condition, names) in chains {
+        let horizon = task.episode_len();
+        let mut env = Environment::new(task, ObsMode::State).unwrap();
+        let mut steps = Vec::new();
+        let mut skill_steps = vec![Vec::new(); names.len()];
+        for seed in 40_000..40_000 + n {
+            let (first, lengths) = chain(&mut env, condition, names, seed);
+            for (k, l) in lengths.into_iter().enumerate() {
+                skill_steps[k].push(l);
+            }
+            steps.extend(first);
+        }
+        steps.sort_unstable();
+        let fit = steps.iter().filter(|&&t| t <= horizon).count();
+        let med = |v: &mut Vec<usize>| {
+            v.sort_unstable();
+            v.get(v.len() / 2).copied().unwrap_or(0)
+        };
+        let per_skill: Vec<String> = names.iter().zip(skill_steps.iter_mut()).map(|(nm, v)| format!("{nm} {}", med(v))).collect();
+        println!(
+            "{condition:17} {:55} {:2}/{n} chains succeed; first success at step median {:3} (range {:3}–{:3}); {fit} within {horizon}; median steps per script: {}",
+            names.join(" → "),
+            steps.len(),
+            steps.get(steps.len() / 2).copied().unwrap_or(0),
+            steps.first().copied().unwrap_or(0),
+            steps.last().copied().unwrap_or(0),
+            per_skill.join(", ")
+        );
+    }
 }

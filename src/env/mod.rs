@@ -104,8 +104,10 @@ pub struct Sim {
 impl Sim {
     pub fn load(path: &Path) -> Result<Sim> {
         let model = Arc::new(Model::from_xml_path(path)?);
-        let data = Data::new(model.clone())?;
-        let robot = Robot::new(&model, CONTROL_PERIOD)?;
+        let mut data = Data::new(model.clone())?;
+        let mut robot = Robot::new(&model, CONTROL_PERIOD)?;
+        robot.measure_neutral_yaw(&mut data);
+        data.reset();
         Ok(Sim { model, data, robot })
     }
 

@@ -43,6 +43,9 @@ pub struct Robot {
     finger_qpos: [usize; 2],
     ee: usize,
     pub neutral: [f64; 6],
+    /// Yaw (rad, relative to pointing straight down: see [`down_relative_rpy`]) of the gripper at
+    /// the neutral pose; the scripted return to neutral turns the wrist back to it.
+    pub neutral_yaw: f64,
     gripper_open_ctrl: f64,
     gripper_closed_ctrl: f64,
     pub workspace_low: [f64; 3],
@@ -94,6 +97,7 @@ impl Robot {
             finger_qpos,
             ee: m.site("ee")?,
             neutral,
+            neutral_yaw: 0.0,
             gripper_open_ctrl: m.numeric("gripper_open")?[0],
             gripper_closed_ctrl: m.numeric("gripper_closed")?[0],
             workspace_low: three(m.numeric("workspace_low")?, "workspace_low", m)?,
@@ -107,6 +111,15 @@ impl Robot {
             jacp: vec![0.0; 3 * m.nv()],
             jacr: vec![0.0; 3 * m.nv()],
         })
+    }
+
+    /// Measures [`Robot::neutral_yaw`] on `scratch` (forward kinematics at the neutral pose).
+    pub fn measure_neutral_yaw(&mut self, scratch: &mut Data) {
+        for i in 0..6 {
+            scratch.qpos_mut()[self.qpos_adr[i]] = self.neutral[i];
+        }
+        scratch.kinematics();
+        self.neutral_yaw = down_relative_rpy(&scratch.site_xmat(self.ee))[2];
     }
 
     pub fn ee_site(&self) -> usize {

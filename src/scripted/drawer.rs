@@ -15,6 +15,10 @@ use std::f64::consts::FRAC_PI_2;
 const BETWEEN_STEPS: usize = 8;
 /// Fingers' opening axis along x (yaw +90°): the closed fingers lie along the bar handle.
 const ALONG_X: f64 = FRAC_PI_2;
+/// How close the approach above a handle comes before the descent starts (m). At version 10 the
+/// 90° wrist turn on the way gave the arm time to settle; without it, a 2 cm threshold let the
+/// arm's lag carry it on by up to a centimetre, onto the top drawer, as the descent began.
+const APPROACH_WITHIN: f64 = 0.008;
 /// Safe travel height above the scene (ee z).
 const TRAVEL_Z: f64 = 0.12;
 /// How far a pull or push is aimed: past the drawers' 10 cm travel, so that it ends at the end
@@ -50,7 +54,7 @@ fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, pull: bool) -> Vec<Goa
     };
     let speed = uniform(rng, 0.5, 0.8);
     let mut goals = vec![
-        mv(Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(TRAVEL_Z) }, ALONG_X, Grip::Close, 0.02, 16),
+        mv(Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(TRAVEL_Z) }, ALONG_X, Grip::Close, APPROACH_WITHIN, 16),
         Goal::Move { to: Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(depth) }, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 10, speed: 0.7 },
         Goal::Slide { dy, yaw: ALONG_X, grip: Grip::Close, until, limit: 14, speed },
     ];

@@ -77,7 +77,11 @@ pub const NAMES: &[&str] = &[
 ///    bottle lands, lowered until it touches down, fingers raised clear before neutral), and the
 ///    bottle has torsional and rolling friction (condim 6 in mjcf/drawer.xml), so that the moves
 ///    end where the openings from the closed drawer start.
-pub const SCRIPTS_VERSION: u32 = 10;
+/// 11: the drawer scene's neutral pose has the fingers opening along x (wrist_rotate −90°), the
+///    orientation every drawer skill works in, so that no drawer skill turns the wrist 90° and
+///    back (~20 of its ~47 steps at version 10): the skills chained from blocked 2 took
+///    131–157 steps against the 80 of an evaluation (tests/scripted.rs, `chain_lengths`).
+pub const SCRIPTS_VERSION: u32 = 11;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data

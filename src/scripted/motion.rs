@@ -165,7 +165,7 @@ pub struct Plan {
 
 impl Plan {
     pub fn new(env: &Environment, goals: Vec<Goal>) -> Plan {
-        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: 0.0, press_from: None }
+        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: env.sim.robot.neutral_yaw, press_from: None }
     }
 
     /// Index of the goal being run (`goals.len()` once all are done).
@@ -236,7 +236,7 @@ impl Plan {
                     // pose itself, and the wrist's turn must not hold the arm beside it either.
                     let there = env.sim.robot.neutral_error(&env.sim.data) < NEUTRAL_TOLERANCE;
                     let turn_steps = steps.saturating_sub(NEUTRAL_PRESS_STEPS);
-                    if self.press_from.is_none() && (self.t >= turn_steps || wrap(0.0 - rpy[2]).abs() < SETTLE_YAW_TOLERANCE) {
+                    if self.press_from.is_none() && (self.t >= turn_steps || wrap(env.sim.robot.neutral_yaw - rpy[2]).abs() < SETTLE_YAW_TOLERANCE) {
                         self.press_from = Some(self.t);
                     }
                     let presses = self.press_from.map_or(0, |t0| self.t - t0);
@@ -244,7 +244,7 @@ impl Plan {
                         self.advance(env);
                         continue;
                     }
-                    self.yaw = 0.0;
+                    self.yaw = env.sim.robot.neutral_yaw;
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
                     if self.press_from.is_some() {
                         cmd[7] = 1.0;
