@@ -266,7 +266,7 @@ fn same_seed_same_episode_bit_for_bit() {
 }
 
 /// One "neutral" step lasts `NEUTRAL_PERIODS` control periods, as the original's did: from the
-/// kind of pose a drawer skill ends in (4 cm up, moved aside, the wrist turned 90°), one press
+/// kind of pose version 10's drawer skills ended in (4 cm up, moved aside, the wrist turned 90°), one press
 /// takes the arm more than half the way back (measured: 1.75 rad of joint error to 0.67) and
 /// two bring every joint to its neutral angle — where eight one-period presses left the wrist
 /// ~28° off (attempt "drawer, policy lr").

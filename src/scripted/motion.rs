@@ -134,8 +134,8 @@ pub fn resolve(env: &Environment, p: &Point, anchor: [f64; 3]) -> [f64; 3] {
 /// gripper back to its neutral yaw with ordinary rotation commands, holding the position (up to
 /// `NEUTRAL_RETURN_STEPS − NEUTRAL_PRESS_STEPS` steps), then "press neutral" for up to
 /// `NEUTRAL_PRESS_STEPS`, until the arm is there (the servos bring every joint back within 3–8
-/// steps once the wrist is turned; the wrist alone needs 10–17 after the drawer's skills, which
-/// turn it 90°). Cutting the press at 8 with nothing else left the gripper ~28° off its neutral
+/// steps once the wrist is turned; the wrist alone needed 10–17 after version 10's drawer skills,
+/// which turned it 90°; from version 11 the drawer scene's neutral yaw is theirs). Cutting the press at 8 with nothing else left the gripper ~28° off its neutral
 /// orientation, so the drawer prior's skill ends were not the task's starts; pressing it all the
 /// way filled the states next to neutral with "press neutral", where that action does nothing,
 /// and the BC-initialised actor kept pressing it at the task's start; turning the wrist back
