@@ -1,0 +1,61 @@
+#!/usr/bin/env python3
+"""Where the drawer's skill chain stops, per episode of a recorded rollout (`cog rollout --task
+drawer ... --out DIR`): the first step of each milestone (bottle grasped, bottle cleared from the
+drawer's front, top drawer closed, bottom drawer opened, target grasped, task solved), whether the
+task was solved at the last step, and the stage the episode ended in. Then a count of episodes by
+the last milestone they reached: read against a condition's chain (blocked 2: bottle grasped →
+cleared → opened → target grasped → solved), it says which link fails.
+
+    python3 scripts/chain_outcomes.py DIR
+
+A stall is reported for the episodes that grasped the bottle and never cleared it, with the mean
+end-effector speed over their last 20 steps (m per step). Reads DIR/episodes.csv and
+DIR/episode_*/steps.csv (standard library only).
+"""
+import csv
+import sys
+from collections import Counter
+from pathlib import Path
+
+MILESTONES = [
+    ("bottle_grasped", "obstruction_grasped"),
+    ("bottle_cleared", "obstruction_cleared"),
+    ("top_closed", "top_drawer_closed"),
+    ("opened", "bottom_drawer_opened"),
+    ("target_grasped", "target_grasped"),
+    ("solved", "success"),
+]
+
+
+def first(rows, column):
+    return next((int(r["t"]) for r in rows if float(r[column]) > 0.5), None)
+
+
+def main(root):
+    root = Path(root)
+    episodes = list(csv.DictReader(open(root / "episodes.csv")))
+    print("episode  condition          " + "  ".join(f"{m:>14}" for m, _ in MILESTONES) + "  solved_at_end")
+    last_reached = Counter()
+    stalls = []
+    for ep in episodes:
+        rows = list(csv.DictReader(open(root / f"episode_{int(ep['episode']):03d}" / "steps.csv")))
+        steps = {m: first(rows, c) for m, c in MILESTONES}
+        # A milestone that holds from the first step (the top drawer is closed from blocked 2's
+        # start) says nothing about the policy: only those first reached after step 1 count.
+        reached = [m for m, _ in MILESTONES if steps[m] is not None and steps[m] > 1]
+        last_reached[reached[-1] if reached else "none"] += 1
+        if steps["bottle_grasped"] is not None and steps["bottle_cleared"] is None:
+            tail = rows[-21:]
+            d = [sum((float(b[f"s_ee_{k}"]) - float(a[f"s_ee_{k}"])) ** 2 for k in "xyz") ** 0.5 for a, b in zip(tail, tail[1:])]
+            stalls.append((ep["episode"], sum(d) / max(len(d), 1), float(rows[-1]["s_gripper_open"])))
+        cells = "  ".join(f"{str(steps[m]) if steps[m] is not None else '-':>14}" for m, _ in MILESTONES)
+        print(f"{ep['episode']:>7}  {ep['condition']:<17}  {cells}  {ep['success_at_end']:>13}")
+    print("\nlast milestone reached (after step 1): " + ", ".join(f"{m} {n}" for m, n in last_reached.most_common()))
+    if stalls:
+        speed = sum(s for _, s, _ in stalls) / len(stalls)
+        closed = sum(1 for _, _, g in stalls if g < 0.5)
+        print(f"grasped the bottle, never cleared it: {len(stalls)} episodes; end-effector speed over their last 20 steps {speed:.4f} m/step; gripper still closed at the end in {closed}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
