@@ -1,0 +1,35 @@
+#!/usr/bin/env python3
+"""What the drawer prior does while it holds the bottle on the table: its training transitions
+(each episode up to its script's end) with the gripper closed, the end-effector within 2 cm (xy)
+of the bottle and the bottle still standing on the table (its centre within 5 mm of its resting
+height), split by action — near-still (translation command shorter than 0.3), a lift (z command
+≥ 0.3), something else — with each part's count per prior skill. These are the states where
+COG's actor stalls from blocked 2 (results/README.md, session 12): a unimodal policy fitted to
+them commands about their average there.
+
+    PYTHONPATH=.deps/numpy python3 scripts/squeeze_actions.py runs/drawer_state_v11_cog_bc/data/prior-*.npz
+"""
+import sys
+
+import numpy as np
+
+from prior_rows import metadata, training_rows
+
+prior = np.load(sys.argv[1])
+meta = metadata(prior)
+names = [p["name"] for p in meta["policies"]]
+layout = meta["observation_layout"]
+ix = {k: layout.index(k) for k in ["ee_x", "ee_y", "gripper_open", "obstruction_x", "obstruction_y", "obstruction_z"]}
+rows, ep, step = training_rows(prior)
+o, a = prior["observations"][prior["obs_index"][rows]], prior["actions"][rows]
+rest_z = np.median(prior["observations"][prior["obs_index"][prior["episode_starts"]]][:, ix["obstruction_z"]])
+dxy = np.hypot(o[:, ix["ee_x"]] - o[:, ix["obstruction_x"]], o[:, ix["ee_y"]] - o[:, ix["obstruction_y"]])
+sel = (o[:, ix["gripper_open"]] < 0.5) & (dxy < 0.02) & (np.abs(o[:, ix["obstruction_z"]] - rest_z) < 0.005)
+move = np.linalg.norm(a[:, 0:3], axis=1)
+print(f"prior transitions holding the bottle on the table (gripper closed, within 2 cm, bottle within 5 mm of its resting height {rest_z:.3f}): {sel.sum()} of {len(rows)}")
+for label, part in [("near-still", move < 0.3), ("lift", (move >= 0.3) & (a[:, 2] >= 0.3)), ("other", (move >= 0.3) & (a[:, 2] < 0.3))]:
+    k = sel & part
+    by = np.bincount(prior["episode_policy"][ep[k]], minlength=len(names))
+    print(f"  {label}: {k.sum()} ({k.sum() / max(sel.sum(), 1):.0%}): " + ", ".join(f"{names[i]} {c}" for i, c in enumerate(by) if c))
+if sel.any():
+    print(f"  mean action there: " + " ".join(f"{v:+.2f}" for v in a[sel].mean(0)))
