@@ -1,9 +1,8 @@
 #!/usr/bin/env python3
 """Where the drawer's skill chain stops, per episode of a recorded rollout (`cog rollout --task
 drawer ... --out DIR`): the first step of each milestone (bottle grasped, bottle cleared from the
-drawer's front, top drawer closed, bottom drawer opened, target grasped, task solved), whether the
-task was solved at the last step, and the stage the episode ended in. Then a count of episodes by
-the last milestone they reached: read against a condition's chain (blocked 2: bottle grasped →
+drawer's front, top drawer closed, bottom drawer opened, target grasped, task solved), and whether the
+task was solved at the last step. Then a count of episodes by the last milestone they reached: read against a condition's chain (blocked 2: bottle grasped →
 cleared → opened → target grasped → solved), it says which link fails.
 
     python3 scripts/chain_outcomes.py DIR
@@ -47,13 +46,13 @@ def main(root):
         if steps["bottle_grasped"] is not None and steps["bottle_cleared"] is None:
             tail = rows[-21:]
             d = [sum((float(b[f"s_ee_{k}"]) - float(a[f"s_ee_{k}"])) ** 2 for k in "xyz") ** 0.5 for a, b in zip(tail, tail[1:])]
-            stalls.append((ep["episode"], sum(d) / max(len(d), 1), float(rows[-1]["s_gripper_open"])))
+            stalls.append((sum(d) / max(len(d), 1), float(rows[-1]["s_gripper_open"])))
         cells = "  ".join(f"{str(steps[m]) if steps[m] is not None else '-':>14}" for m, _ in MILESTONES)
         print(f"{ep['episode']:>7}  {ep['condition']:<17}  {cells}  {ep['success_at_end']:>13}")
     print("\nlast milestone reached (after step 1): " + ", ".join(f"{m} {n}" for m, n in last_reached.most_common()))
     if stalls:
-        speed = sum(s for _, s, _ in stalls) / len(stalls)
-        closed = sum(1 for _, _, g in stalls if g < 0.5)
+        speed = sum(s for s, _ in stalls) / len(stalls)
+        closed = sum(1 for _, g in stalls if g < 0.5)
         print(f"grasped the bottle, never cleared it: {len(stalls)} episodes; end-effector speed over their last 20 steps {speed:.4f} m/step; gripper still closed at the end in {closed}")
 
 

@@ -13,11 +13,10 @@ import sys
 
 import numpy as np
 
-from prior_rows import metadata, training_rows
+from prior_rows import metadata, print_parts, training_rows
 
 prior = np.load(sys.argv[1])
 meta = metadata(prior)
-names = [p["name"] for p in meta["policies"]]
 layout = meta["observation_layout"]
 ix = {k: layout.index(k) for k in ["ee_x", "ee_y", "gripper_open", "obstruction_x", "obstruction_y", "obstruction_z"]}
 rows, ep, step = training_rows(prior)
@@ -27,9 +26,6 @@ dxy = np.hypot(o[:, ix["ee_x"]] - o[:, ix["obstruction_x"]], o[:, ix["ee_y"]] - 
 sel = (o[:, ix["gripper_open"]] < 0.5) & (dxy < 0.02) & (np.abs(o[:, ix["obstruction_z"]] - rest_z) < 0.005)
 move = np.linalg.norm(a[:, 0:3], axis=1)
 print(f"prior transitions holding the bottle on the table (gripper closed, within 2 cm, bottle within 5 mm of its resting height {rest_z:.3f}): {sel.sum()} of {len(rows)}")
-for label, part in [("near-still", move < 0.3), ("lift", (move >= 0.3) & (a[:, 2] >= 0.3)), ("other", (move >= 0.3) & (a[:, 2] < 0.3))]:
-    k = sel & part
-    by = np.bincount(prior["episode_policy"][ep[k]], minlength=len(names))
-    print(f"  {label}: {k.sum()} ({k.sum() / max(sel.sum(), 1):.0%}): " + ", ".join(f"{names[i]} {c}" for i, c in enumerate(by) if c))
+print_parts(prior, ep, sel, [("near-still", move < 0.3), ("lift", (move >= 0.3) & (a[:, 2] >= 0.3)), ("other", (move >= 0.3) & (a[:, 2] < 0.3))])
 if sel.any():
     print(f"  mean action there: " + " ".join(f"{v:+.2f}" for v in a[sel].mean(0)))

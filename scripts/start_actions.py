@@ -12,12 +12,11 @@ import sys
 
 import numpy as np
 
-from prior_rows import metadata, training_rows
+from prior_rows import metadata, print_parts, training_rows
 
 prior, task = np.load(sys.argv[1]), np.load(sys.argv[2])
 deg = float(sys.argv[3]) if len(sys.argv) > 3 else 180.0
 meta = metadata(prior)
-names = [p["name"] for p in meta["policies"]]
 layout = meta["observation_layout"]
 bottom, top = layout.index("bottom_drawer_open_fraction"), layout.index("top_drawer_open_fraction")
 starts = task["observations"][task["obs_index"][task["episode_starts"]]]
@@ -29,8 +28,5 @@ angle = np.degrees(2 * np.arccos(np.minimum(1.0, np.abs(o[:, 3:7] @ q0))))
 sel = (np.linalg.norm(o[:, 0:3] - ee, axis=1) < 0.01) & (angle < deg) & (o[:, bottom] < 0.05) & (o[:, top] < 0.05)
 move = np.linalg.norm(a[:, 0:3], axis=1)
 print(f"prior transitions beside the closed drawer's start (1 cm, {deg:g} deg): {sel.sum()} of {len(rows)}")
-for label, part in [("first step of an episode", step == 0), ("near-still", (step > 0) & (move < 0.3) & (a[:, 7] < 0.5)),
-                    ("neutral pressed", (step > 0) & (a[:, 7] >= 0.5)), ("a move", (step > 0) & (move >= 0.3) & (a[:, 7] < 0.5))]:
-    k = sel & part
-    by = np.bincount(prior["episode_policy"][ep[k]], minlength=len(names))
-    print(f"  {label}: {k.sum()} ({k.sum() / max(sel.sum(), 1):.0%}): " + ", ".join(f"{names[i]} {c}" for i, c in enumerate(by) if c))
+print_parts(prior, ep, sel, [("first step of an episode", step == 0), ("near-still", (step > 0) & (move < 0.3) & (a[:, 7] < 0.5)),
+                             ("neutral pressed", (step > 0) & (a[:, 7] >= 0.5)), ("a move", (step > 0) & (move >= 0.3) & (a[:, 7] < 0.5))])
