@@ -3,9 +3,10 @@
 (each episode up to its script's end) with the gripper closed, the end-effector within 2 cm (xy)
 of the bottle and the bottle still standing on the table (its centre within 5 mm of its resting
 height), split by action — near-still (translation command shorter than 0.3), a lift (z command
-≥ 0.3), something else — with each part's count per prior skill. These are the states where
-COG's actor stalls from blocked 2 (results/README.md, session 12): a unimodal policy fitted to
-them commands about their average there.
+≥ 0.3), something else — with each part's count per prior skill, then the same split for the
+bottle where its episode started (within 2 cm: the grasp's squeeze) and elsewhere (the put-down
+in the box). The grasp's are the states where COG's actor stalls from blocked 2 (results/README.md,
+session 12): a unimodal policy fitted to them commands about their average there.
 
     PYTHONPATH=.deps/numpy python3 scripts/squeeze_actions.py runs/drawer_state_v11_cog_bc/data/prior-*.npz
 """
@@ -21,7 +22,8 @@ layout = meta["observation_layout"]
 ix = {k: layout.index(k) for k in ["ee_x", "ee_y", "gripper_open", "obstruction_x", "obstruction_y", "obstruction_z"]}
 rows, ep, step = training_rows(prior)
 o, a = prior["observations"][prior["obs_index"][rows]], prior["actions"][rows]
-rest_z = np.median(prior["observations"][prior["obs_index"][prior["episode_starts"]]][:, ix["obstruction_z"]])
+starts = prior["observations"][prior["obs_index"][prior["episode_starts"]]]
+rest_z = np.median(starts[:, ix["obstruction_z"]])
 dxy = np.hypot(o[:, ix["ee_x"]] - o[:, ix["obstruction_x"]], o[:, ix["ee_y"]] - o[:, ix["obstruction_y"]])
 sel = (o[:, ix["gripper_open"]] < 0.5) & (dxy < 0.02) & (np.abs(o[:, ix["obstruction_z"]] - rest_z) < 0.005)
 move = np.linalg.norm(a[:, 0:3], axis=1)
@@ -29,3 +31,7 @@ print(f"prior transitions holding the bottle on the table (gripper closed, withi
 print_parts(prior, ep, sel, [("near-still", move < 0.3), ("lift", (move >= 0.3) & (a[:, 2] >= 0.3)), ("other", (move >= 0.3) & (a[:, 2] < 0.3))])
 if sel.any():
     print(f"  mean action there: " + " ".join(f"{v:+.2f}" for v in a[sel].mean(0)))
+moved = np.hypot(o[:, ix["obstruction_x"]] - starts[ep, ix["obstruction_x"]], o[:, ix["obstruction_y"]] - starts[ep, ix["obstruction_y"]])
+for label, where in [("where the bottle started (moved < 2 cm: the grasp)", moved < 0.02), ("elsewhere (the put-down)", moved >= 0.02)]:
+    k = sel & where
+    print(f"{label}: {k.sum()}, near-still {(k & (move < 0.3)).sum()}, lift {(k & (move >= 0.3) & (a[:, 2] >= 0.3)).sum()}")

@@ -72,19 +72,22 @@ fn run(name: &str, n: usize, base: u64) -> Tally {
 }
 
 /// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2,
-/// scripts version 11 (pick-place's unchanged since version 10).
+/// scripts version 12 (version 11: grasp 0.79, pick_place 0.67, move_obstruction 0.91,
+/// grasp_distractor 0.41, pick_place_distractor 0.49, unhelpful 0.45, the rest as now; over 400
+/// episodes grasp 0.70 against 0.76, pick_place 0.80 against 0.75, move_obstruction 0.87 against
+/// 0.85).
 const MEASURED: &[(&str, f64)] = &[
-    ("grasp", 0.79),
-    ("pick_place", 0.67),
+    ("grasp", 0.68),
+    ("pick_place", 0.83),
     ("place", 0.97),
     ("drawer_open", 0.79),
     ("drawer_close", 0.99),
     ("top_drawer_close", 0.95),
     ("close_top_open_bottom", 0.76),
-    ("move_obstruction", 0.91),
-    ("grasp_distractor", 0.41),
-    ("pick_place_distractor", 0.49),
-    ("unhelpful", 0.45),
+    ("move_obstruction", 0.88),
+    ("grasp_distractor", 0.38),
+    ("pick_place_distractor", 0.46),
+    ("unhelpful", 0.38),
     ("take_target", 0.73),
 ];
 /// Band around the measured rate that the 50-episode runs must fall in.
@@ -207,7 +210,7 @@ fn trace() {
                 ev.push(format!("{b} [{:.3} {:.3} {:.3}]", q[0], q[1], q[2]));
             }
         }
-        println!("{:2} a [{}] ee [{:.3} {:.3} {:.3}] fing {:.4} | {}", env.t(), a.iter().map(|v| format!("{v:5.2}")).collect::<Vec<_>>().join(" "), p[0], p[1], p[2], env.sim.robot.finger_opening(&env.sim.data), ev.join(" "));
+        println!("{:2} a [{}] ee [{:.3} {:.3} {:.3}] fing {:.4} ({:.3} m/s) | {}", env.t(), a.iter().map(|v| format!("{v:5.2}")).collect::<Vec<_>>().join(" "), p[0], p[1], p[2], env.sim.robot.finger_opening(&env.sim.data), env.sim.robot.finger_opening_rate(&env.sim.data), ev.join(" "));
         if s.truncated {
             break;
         }
@@ -350,6 +353,56 @@ fn drawer_skills_end_back_at_neutral() {
     }
     println!("worst end: {:.1} mm, {:.1}° from the neutral start pose", worst.0 * 1e3, worst.1.to_degrees());
     assert!(short.is_empty(), "skills that did not end at neutral: {short:#?}");
+}
+
+/// A grasp lifts as soon as its fingers have stopped closing: no step starts from a closed grip
+/// whose fingers no longer close and holds still instead of lifting. To scripts version 11 the
+/// squeeze held still for a drawn 7–9 steps while the fingers stopped closing after one (8 steps
+/// held per grasp here with a 9-step squeeze, 0.2 now), so the data both stayed and lifted at the same grip: of the
+/// drawer prior's transitions holding the bottle where it stood, 1,878 were near-still and 304
+/// lifted (results/README.md, session 12; `scripts/squeeze_actions.py`), and COG's actor stalled
+/// there from blocked 2. Counted from the close command to the first lift (z action above 0.5:
+/// the lift's is ~0.9, a hold's 0 ± the noise's 0.1).
+#[test]
+fn grasps_lift_once_the_fingers_settle() {
+    use cog::env::GRIPPER_ACTION;
+    use cog::env::robot::Gripper;
+    use cog::scripted::motion::SETTLED_FINGER_SPEED;
+    let (mut grasps, mut settled_holds, mut squeeze_steps) = (0usize, Vec::new(), 0usize);
+    for name in ["grasp", "move_obstruction", "take_target"] {
+        let (spec, mut env, mut policy) = script_env(name);
+        for k in 0..6u64 {
+            let seed = 40_000 + k;
+            env.reset(spec.conditions[0], seed).unwrap();
+            let (mut closing, mut lifted) = (false, false);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+            run_script_observing(&mut env, policy.as_mut(), &mut rng, |env, a| {
+                if lifted {
+                    return;
+                }
+                if a[GRIPPER_ACTION] < -0.5 {
+                    closing = true;
+                    grasps += 1;
+                    return;
+                }
+                if !closing {
+                    return;
+                }
+                if a[2] > 0.5 {
+                    lifted = true;
+                    return;
+                }
+                squeeze_steps += 1;
+                let robot = &env.sim.robot;
+                if robot.gripper == Gripper::Closed && robot.finger_opening_rate(&env.sim.data) > -SETTLED_FINGER_SPEED {
+                    settled_holds.push(format!("{name} seed {seed} step {}", env.t()));
+                }
+            });
+        }
+    }
+    println!("{grasps} grasps, {squeeze_steps} steps held between the close and the lift");
+    assert!(grasps >= 15, "only {grasps} grasps closed");
+    assert!(settled_holds.is_empty(), "held still with the fingers settled: {settled_holds:#?}");
 }
 
 /// A drawer pull ends when the drawer is at its open end stop, a push when it is at its closed

@@ -41,6 +41,7 @@ pub struct Robot {
     act: [usize; 6],
     gripper_act: usize,
     finger_qpos: [usize; 2],
+    finger_dof: [usize; 2],
     ee: usize,
     pub neutral: [f64; 6],
     /// Yaw (rad, relative to pointing straight down: see [`down_relative_rpy`]) of the gripper at
@@ -84,6 +85,7 @@ impl Robot {
             act[i] = m.actuator(name)?;
         }
         let finger_qpos = [m.jnt_qposadr(m.joint(FINGER_JOINTS[0])?), m.jnt_qposadr(m.joint(FINGER_JOINTS[1])?)];
+        let finger_dof = [m.jnt_dofadr(m.joint(FINGER_JOINTS[0])?), m.jnt_dofadr(m.joint(FINGER_JOINTS[1])?)];
         let neutral: [f64; 6] = m
             .numeric("neutral_qpos")?
             .try_into()
@@ -95,6 +97,7 @@ impl Robot {
             act,
             gripper_act: m.actuator("gripper")?,
             finger_qpos,
+            finger_dof,
             ee: m.site("ee")?,
             neutral,
             neutral_yaw: 0.0,
@@ -138,6 +141,12 @@ impl Robot {
     /// Half the distance between the finger pads (m): 0.015 closed on nothing .. 0.037 open.
     pub fn finger_opening(&self, d: &Data) -> f64 {
         0.5 * (d.qpos()[self.finger_qpos[0]] + d.qpos()[self.finger_qpos[1]])
+    }
+
+    /// How fast the fingers open (m/s, the rate of [`Robot::finger_opening`]; negative while
+    /// they close).
+    pub fn finger_opening_rate(&self, d: &Data) -> f64 {
+        0.5 * (d.qvel()[self.finger_dof[0]] + d.qvel()[self.finger_dof[1]])
     }
 
     pub fn arm_qpos(&self, d: &Data) -> [f64; 6] {

@@ -81,7 +81,10 @@ pub const NAMES: &[&str] = &[
 ///    orientation every drawer skill works in, so that no drawer skill turns the wrist 90° and
 ///    back (~20 of its ~47 steps at version 10): the skills chained from blocked 2 took
 ///    131–157 steps against the 80 of an evaluation (tests/scripted.rs, `chain_lengths`).
-pub const SCRIPTS_VERSION: u32 = 11;
+/// 12: a grasp lifts as soon as its fingers have stopped closing (`motion::Goal::Squeeze`,
+///    usually the step after the close), not after a squeeze of 7–9 steps drawn per episode: the
+///    data mostly stayed where it also lifted, and COG's actor stalled there.
+pub const SCRIPTS_VERSION: u32 = 12;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data

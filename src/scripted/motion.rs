@@ -85,6 +85,14 @@ pub enum Goal {
     Move { to: Point, yaw: f64, grip: Grip, within: f64, limit: usize, speed: f64 },
     /// Holds the end-effector where it was when the goal began, for `steps` steps.
     Wait { grip: Grip, steps: usize },
+    /// Closes the gripper and holds the end-effector where the goal began until the fingers have
+    /// stopped closing (the latch closed and the fingers no longer closing faster than
+    /// [`SETTLED_FINGER_SPEED`]), or after `limit` steps: usually one step, the close, after which
+    /// the fingers rebound off the object. Its end is a function of the state, as the drawer
+    /// slides' is. To version 11 a grasp held still for a drawn 7–9 steps after the close, so the
+    /// data both stayed and lifted at one and the same grip, mostly stayed, and COG's actor
+    /// stalled there from blocked 2 (results/README.md, session 12).
+    Squeeze { limit: usize },
     /// The neutral action for `steps` steps (the arm servos to its neutral joint pose).
     Neutral { grip: Grip, steps: usize },
     /// Drags a drawer by `dy` along y from where the goal began (−: open, +: closed) with the
@@ -146,6 +154,10 @@ pub fn resolve(env: &Environment, p: &Point, anchor: [f64; 3]) -> [f64; 3] {
 pub const NEUTRAL_RETURN_STEPS: usize = 30;
 /// Steps of "press neutral" at most, after the wrist's turn.
 pub const NEUTRAL_PRESS_STEPS: usize = 8;
+/// Closing speed (m/s) below which a closed grip counts as settled ([`Goal::Squeeze`]): the
+/// fingers close at ~0.3 m/s and, at the end of the close's control step, have overshot onto the
+/// object and bounce back open (on a bottle they go on creeping open by ~1 mm per step).
+pub const SETTLED_FINGER_SPEED: f64 = 0.01;
 /// Yaw error (rad) below which the wrist's turn ends.
 const SETTLE_YAW_TOLERANCE: f64 = 0.03;
 /// Joint-angle error (rad) below which the arm counts as back at neutral.
@@ -227,6 +239,15 @@ impl Plan {
                     }
                     steer(&mut cmd, p, self.anchor, 1.0);
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
+                }
+                Goal::Squeeze { limit } => {
+                    let settled = env.sim.robot.gripper == Gripper::Closed && env.sim.robot.finger_opening_rate(&env.sim.data) > -SETTLED_FINGER_SPEED;
+                    if settled || self.t >= limit {
+                        self.advance(env);
+                        continue;
+                    }
+                    steer(&mut cmd, p, self.anchor, 1.0);
+                    cmd[GRIPPER_ACTION] = grip_command(env, Grip::Close);
                 }
                 Goal::Neutral { grip, steps } => {
                     // First turn the wrist back to the neutral yaw where the skill ended (up to
@@ -354,8 +375,9 @@ pub fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
 }
 
 /// Top-down grasp of `body`: above it at `above_z`, descend to `grasp_z` (ee height) aiming at
-/// its centre plus `aim` (xy error), close when within `close_within`, squeeze for `squeeze`
-/// steps, lift to `lift_z`. `yaw` is the fingers' opening axis.
+/// its centre plus `aim` (xy error), close when within `close_within`, hold still until the
+/// fingers have stopped closing ([`Goal::Squeeze`]), lift to `lift_z`. `yaw` is the fingers'
+/// opening axis.
 pub struct GraspParams {
     pub body: usize,
     pub yaw: f64,
@@ -363,15 +385,17 @@ pub struct GraspParams {
     pub above_z: f64,
     pub grasp_z: f64,
     pub close_within: f64,
-    pub squeeze: usize,
     pub lift_z: f64,
 }
+
+/// Most steps of a grasp's squeeze (version 11's longest fixed squeeze).
+pub const SQUEEZE_LIMIT: usize = 9;
 
 pub fn grasp(g: &GraspParams) -> Vec<Goal> {
     vec![
         mv(above_body(g.body, g.aim, g.above_z), g.yaw, Grip::Open, 0.02, 14),
         Goal::Move { to: above_body(g.body, g.aim, g.grasp_z), yaw: g.yaw, grip: Grip::Open, within: g.close_within, limit: 10, speed: 0.6 },
-        Goal::Wait { grip: Grip::Close, steps: g.squeeze },
+        Goal::Squeeze { limit: SQUEEZE_LIMIT },
         mv(vertical(g.lift_z), g.yaw, Grip::Close, 0.02, 8),
     ]
 }

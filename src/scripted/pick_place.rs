@@ -11,7 +11,7 @@ const TRAY_AIM: f64 = 0.02;
 
 /// The randomised top-down grasp of a small object (Algorithm 1), shared with the drawer scene:
 /// aim error N(0, 6 mm) per axis, yaw error N(0, 0.1 rad), grasp height above `low_z` jittered
-/// by |N(0, 10 mm)|, close when within N(12 mm, 5 mm) of the aim point, squeeze 7–9 steps.
+/// by |N(0, 10 mm)|, close when within N(12 mm, 5 mm) of the aim point, lift once the fingers have settled.
 pub(crate) fn randomised_grasp(rng: &mut ChaCha8Rng, body: usize, yaw: f64, low_z: f64, lift_z: f64) -> GraspParams {
     GraspParams {
         body,
@@ -20,7 +20,6 @@ pub(crate) fn randomised_grasp(rng: &mut ChaCha8Rng, body: usize, yaw: f64, low_
         above_z: uniform(rng, 0.09, 0.12),
         grasp_z: low_z + gauss(rng, 0.0, 0.01, -0.03, 0.03).abs(),
         close_within: gauss(rng, 0.012, 0.005, 0.004, 0.025),
-        squeeze: rng.gen_range(7..=9),
         lift_z,
     }
 }
