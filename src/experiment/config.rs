@@ -190,9 +190,11 @@ pub struct Loaded {
     pub hash: String,
     /// FNV-1a 64 of the settings that decide what a cell computes, hex: the parsed config without
     /// `name`, `output`, `methods`, `seeds`, the worker counts and the rollout recording (each
-    /// cell trains and evaluates alone, seeded by its own seed). A finished cell is reused by any
-    /// config with these settings, so adding a seed or a method trains only the new cells, and
-    /// a cell folder copied from another run with the same settings is taken as it is.
+    /// cell trains and evaluates alone, seeded by its own seed), plus the scripts' and the dataset
+    /// format's versions (what the same config collects). A finished cell is reused by any config
+    /// with these settings, so adding a seed or a method trains only the new cells, and a cell
+    /// folder copied from another run with the same settings is taken as it is; a cell trained on
+    /// data an older build collected is refused.
     pub settings_hash: String,
 }
 
@@ -207,6 +209,13 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
 
 /// See `Loaded::settings_hash`.
 fn settings_hash(config: &ExperimentConfig) -> Result<String> {
+    settings_hash_at(config, crate::scripted::SCRIPTS_VERSION, crate::data::FORMAT_VERSION)
+}
+
+/// The settings hash with the data's versions given. Until scripts version 12 the versions were
+/// not part of it, and a config re-run in its output folder after the scripts had changed took
+/// the cells trained on the old data as finished.
+fn settings_hash_at(config: &ExperimentConfig, scripts_version: u32, format_version: u32) -> Result<String> {
     let mut c = config.clone();
     c.name = String::new();
     c.output = None;
@@ -217,6 +226,7 @@ fn settings_hash(config: &ExperimentConfig) -> Result<String> {
     c.eval.rollouts = 0;
     c.eval.rollout_size = 0;
     let canonical = serde_json::to_string(&c).map_err(|e| anyhow!("cannot serialise the settings: {e}"))?;
+    let canonical = format!("{canonical}|scripts v{scripts_version}|format v{format_version}");
     Ok(format!("{:016x}", fnv1a64(canonical.as_bytes())))
 }
 
@@ -378,5 +388,28 @@ impl Loaded {
 
     pub fn bc_init_steps(&self) -> u64 {
         self.config.training.bc_init_steps.unwrap_or(self.config.training.gradient_steps / 2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What a cell computes depends on the data the build collects: another scripts version or
+    /// dataset format is another settings hash (so `run-experiment` refuses the old cells), the
+    /// cell-independent fields are not.
+    #[test]
+    fn settings_hash_covers_the_data_versions() {
+        let a = Loaded::from_text(QUICKSTART, Path::new("quickstart.toml")).unwrap();
+        let h = |v: u32, f: u32| settings_hash_at(&a.config, v, f).unwrap();
+        assert_eq!(a.settings_hash, h(crate::scripted::SCRIPTS_VERSION, crate::data::FORMAT_VERSION));
+        assert_ne!(h(11, 2), h(12, 2));
+        assert_ne!(h(12, 2), h(12, 3));
+        let mut other = a.config.clone();
+        other.name = "renamed".into();
+        other.seeds.push(99);
+        assert_eq!(settings_hash_at(&other, 12, 2).unwrap(), h(12, 2));
+        other.data.prior.seed += 1;
+        assert_ne!(settings_hash_at(&other, 12, 2).unwrap(), h(12, 2));
     }
 }

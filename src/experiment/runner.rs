@@ -351,7 +351,7 @@ fn check_settings(loaded: &Loaded, pr: &Progress, path: &Path) -> Result<()> {
         return Ok(());
     }
     bail!(
-        "{}: trained with other settings (hash {}, this config's {}): a config may add or drop methods and seeds, not change what a cell computes; run with --fresh or change `output`",
+        "{}: trained with other settings or by a build with other scripts (hash {}, this config's {}): a config may add or drop methods and seeds, not change what a cell computes; run with --fresh or change `output`",
         path.display(),
         pr.config_hash,
         loaded.settings_hash
