@@ -129,6 +129,7 @@ fn random_spec(obs: ObsMode, workers: usize) -> CollectSpec {
         transitions: 150,
         seed: 11,
         policies: vec![PolicyShare { name: "random".into(), weight: 1.0 }],
+        starts: cog::data::Starts::Own,
         episode_len: 25,
         workers,
     }
@@ -215,6 +216,7 @@ fn the_default_drawer_prior_never_touches_the_object_in_the_drawer() {
         transitions: 30 * 80,
         seed: 2,
         policies: cog::data::collect::default_policies(TaskKind::Drawer, DataKind::Prior),
+        starts: cog::data::Starts::Own,
         episode_len: 80,
         workers: 2,
     };
@@ -229,6 +231,47 @@ fn the_default_drawer_prior_never_touches_the_object_in_the_drawer() {
     assert!(r.policies.iter().filter(|p| p.episodes > 0).count() >= 5, "the mixture is used");
 }
 
+/// `Starts::Any` starts every prior skill from any of the drawer's conditions (so the start no
+/// longer names the skill), never touches the object in the drawer from them either, and is
+/// refused for task data; `Starts::Own` keeps each skill to its own conditions.
+#[test]
+fn an_any_start_prior_starts_every_skill_anywhere_and_never_touches_the_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let skills = ["drawer_open", "move_obstruction", "close_top_open_bottom"];
+    let spec = |starts, kind| CollectSpec {
+        task: TaskKind::Drawer,
+        kind,
+        obs: ObsMode::State,
+        transitions: 36 * 80,
+        seed: 3,
+        policies: skills.iter().map(|n| PolicyShare { name: n.to_string(), weight: 1.0 }).collect(),
+        starts,
+        episode_len: 80,
+        workers: 2,
+    };
+    let mut per_skill = Vec::new();
+    for starts in [cog::data::Starts::Own, cog::data::Starts::Any] {
+        let path = dir.path().join(format!("{starts:?}.npz"));
+        collect(&spec(starts, DataKind::Prior), &path, false).unwrap();
+        let d = Dataset::open(&path).unwrap();
+        let touched = d.event("target_touched").unwrap();
+        assert!((0..d.len()).all(|i| d.event_value(i, touched) == 0.0), "{starts:?}: a prior policy touched the target");
+        let conditions: Vec<usize> = (0..skills.len())
+            .map(|p| {
+                let mut seen: Vec<u8> = (0..d.meta.episodes).filter(|&e| d.episode_policy[e] as usize == p).map(|e| d.episode_condition[e]).collect();
+                seen.sort_unstable();
+                seen.dedup();
+                seen.len()
+            })
+            .collect();
+        per_skill.push(conditions);
+    }
+    assert_eq!(per_skill[0], vec![1, 1, 1], "own starts: each skill from its one condition");
+    assert!(per_skill[1].iter().all(|&n| n >= 3), "any starts: each skill from (nearly) every condition: {:?}", per_skill[1]);
+    let err = collect(&spec(cog::data::Starts::Any, DataKind::Task), &dir.path().join("task.npz"), false).unwrap_err().to_string();
+    assert!(err.contains("prior"), "{err}");
+}
+
 #[test]
 fn episode_lengths_mark_where_each_script_ended_and_only_idling_follows() {
     let dir = tempfile::tempdir().unwrap();
@@ -240,6 +283,7 @@ fn episode_lengths_mark_where_each_script_ended_and_only_idling_follows() {
         transitions: 12 * 40,
         seed: 5,
         policies: vec![PolicyShare { name: "grasp".into(), weight: 1.0 }],
+        starts: cog::data::Starts::Own,
         episode_len: 40,
         workers: 2,
     };

@@ -251,6 +251,8 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
         (good.replace("gradient_steps = 60", "gradient_steps = \"many\""), "training.gradient_steps", "invalid type"),
         (good.replace("seed = 3", "seed = 3\npolicies = { teleport = 1.0 }"), "data.prior.policies", "teleport"),
         (good.replace("seed = 3", "seed = 3\nend_with_script = \"yes\""), "data.prior.end_with_script", "invalid type"),
+        (good.replace("seed = 3", "seed = 3\nstarts = \"anywhere\""), "data.prior.starts", "unknown variant `anywhere`"),
+        (good.replace("seed = 4", "seed = 4\nstarts = \"any\""), "data.task.starts", "own condition"),
     ];
     for (i, (text, key, what)) in cases.iter().enumerate() {
         let p = dir.path().join(format!("bad{i}.toml"));
@@ -306,6 +308,7 @@ fn the_dataset_sampler_zeroes_prior_rewards_and_pairs_observations() {
         transitions: 80,
         seed: 9,
         policies: vec![PolicyShare { name: "place".into(), weight: 1.0 }],
+        starts: cog::data::Starts::Own,
         episode_len: 40,
         workers: 1,
     };
@@ -369,6 +372,7 @@ fn prior_episodes_train_only_up_to_where_their_scripts_ended() {
         transitions: 4 * 40,
         seed,
         policies: vec![PolicyShare { name: name.into(), weight: 1.0 }],
+        starts: cog::data::Starts::Own,
         episode_len: 40,
         workers: 1,
     };

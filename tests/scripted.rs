@@ -184,6 +184,42 @@ fn measure() {
     }
 }
 
+/// Each drawer prior skill started from every drawer condition, as `starts = "any"` collects
+/// them: success (by the skill's own check) and episodes that touch the target, per condition.
+/// `SCRIPTED_EPISODES=20 cargo test --release --test scripted -- --ignored --nocapture start_anywhere`
+#[test]
+#[ignore]
+fn start_anywhere() {
+    let n: u64 = std::env::var("SCRIPTED_EPISODES").ok().and_then(|v| v.parse().ok()).unwrap_or(20);
+    let conditions = cog::env::TaskKind::Drawer.conditions();
+    for name in scripted::NAMES.iter().filter(|n| scripted::spec(n).unwrap().task.name() == "drawer" && !scripted::spec(n).unwrap().task_data) {
+        let (_, mut env, mut policy) = script_env(name);
+        let touched = env.event_names().iter().position(|e| *e == "target_touched").unwrap();
+        let mut line = format!("{name:22}");
+        for c in conditions {
+            let (mut ok, mut touches) = (0, 0);
+            for e in 0..n {
+                env.reset(c, 70_000 + e).unwrap();
+                let mut rng = ChaCha8Rng::seed_from_u64(e);
+                policy.reset(&env, &mut rng);
+                let mut t = false;
+                loop {
+                    let a = policy.act(&env, &mut rng);
+                    let s = env.step(&a).unwrap();
+                    t |= s.events[touched] > 0.5;
+                    if s.truncated {
+                        break;
+                    }
+                }
+                ok += policy.succeeded(&env) as usize;
+                touches += t as usize;
+            }
+            line += &format!(" | {c}: {ok:2}/{n} ok, {touches} touch the target");
+        }
+        println!("{line}");
+    }
+}
+
 /// Prints one episode step by step: `SCRIPTED_TRACE=policy:seed`.
 #[test]
 #[ignore]
@@ -579,6 +615,7 @@ fn chain_lengths() {
         (Drawer, "closed_drawer", &["drawer_open", "take_target"]),
         (Drawer, "blocked_top_open", &["close_top_open_bottom", "take_target"]),
         (Drawer, "blocked_top_open", &["top_drawer_close", "drawer_open", "take_target"]),
+        (Drawer, "blocked_top_open", &["drawer_open", "take_target"]),
         (Drawer, "blocked_obstacle", &["move_obstruction", "drawer_open", "take_target"]),
     ];
     for &(task, condition, names) in chains {

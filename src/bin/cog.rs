@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use cog::data::collect::{default_policies, CollectSpec};
-use cog::data::{DataKind, Dataset, PolicyShare};
+use cog::data::{DataKind, Dataset, PolicyShare, Starts};
 use cog::env::{Environment, ObsMode, TaskKind};
 use cog::experiment::runner::{act_policy, evaluate, LearnedActor};
 use cog::rollout::{Actor, RolloutOptions, Scripted};
@@ -78,6 +78,9 @@ enum Command {
         /// Policy mixture as NAME=WEIGHT,... (default: the paper's composition for the task and kind).
         #[arg(long, value_name = "NAME=W,...")]
         policies: Option<String>,
+        /// Where episodes start: each policy from its own conditions, or (prior data) any.
+        #[arg(long, value_enum, default_value_t = Starts::Own)]
+        starts: Starts,
         /// Episode length in control steps (default: the task's, 40 pick-place, 80 drawer).
         #[arg(long)]
         episode_len: Option<usize>,
@@ -250,14 +253,14 @@ fn parse_policies(s: &str) -> Result<Vec<PolicyShare>> {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, seed: u64, policies: Option<String>,
+fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, seed: u64, policies: Option<String>, starts: Starts,
            episode_len: Option<usize>, workers: Option<usize>, out: &PathBuf) -> Result<()> {
     let policies = match policies {
         Some(p) => parse_policies(&p)?,
         None => default_policies(task, kind),
     };
     let workers = workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-    let spec = CollectSpec { task, kind, obs, transitions, seed, policies, episode_len: episode_len.unwrap_or(task.episode_len()), workers };
+    let spec = CollectSpec { task, kind, obs, transitions, seed, policies, starts, episode_len: episode_len.unwrap_or(task.episode_len()), workers };
     let r = cog::data::collect::collect(&spec, out, std::io::IsTerminal::is_terminal(&std::io::stderr()))?;
     println!(
         "wrote {}: {} episodes, {} transitions in {:.1} s ({:.0} transitions/s, {} workers)",
@@ -414,8 +417,8 @@ fn main() -> ExitCode {
             (None, None) => unreachable!("clap requires --scene or --task"),
         },
         Command::Bench(b) => bench(b),
-        Command::Collect { task, kind, obs, transitions, seed, policies, episode_len, workers, out } => {
-            collect(task, kind, obs, transitions, seed, policies, episode_len, workers, &out)
+        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, out } => {
+            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, &out)
         }
         Command::QProfile { config, method, seed, skill } => (|| {
             let loaded = cog::experiment::config::Loaded::from_file(&config)?;

@@ -2,7 +2,7 @@
 //! their episodes stream, in episode order, into one dataset file. The bytes depend only on the
 //! spec and the seed, not on the number of workers.
 
-use super::{DataKind, DatasetWriter, EpisodeRecord, Metadata, PolicyShare, FORMAT, FORMAT_VERSION};
+use super::{DataKind, DatasetWriter, EpisodeRecord, Metadata, PolicyShare, Starts, FORMAT, FORMAT_VERSION};
 use crate::env::{Action, Environment, ObsMode, TaskKind, ROBOT_STATE_NAMES};
 use crate::scripted::{self, Policy};
 use anyhow::{bail, Context, Result};
@@ -24,6 +24,8 @@ pub struct CollectSpec {
     pub transitions: usize,
     pub seed: u64,
     pub policies: Vec<PolicyShare>,
+    /// Where episodes start ([`Starts::Any`] is for prior data only).
+    pub starts: Starts,
     pub episode_len: usize,
     pub workers: usize,
 }
@@ -130,6 +132,9 @@ impl Plan {
         if spec.policies.is_empty() {
             bail!("no policies to collect with");
         }
+        if spec.starts == Starts::Any && spec.kind == DataKind::Task {
+            bail!("starts 'any' is for prior data: the task data start from the task's own condition");
+        }
         let mut cumulative = Vec::new();
         let mut total = 0.0;
         let mut conditions = Vec::new();
@@ -138,7 +143,8 @@ impl Plan {
                 bail!("policy '{}' has weight {}; weights must be positive", p.name, p.weight);
             }
             make_policy(&p.name)?;
-            conditions.push(policy_conditions(spec.task, &p.name)?);
+            let own = policy_conditions(spec.task, &p.name)?;
+            conditions.push(if spec.starts == Starts::Any { spec.task.conditions().to_vec() } else { own });
             total += p.weight;
             cumulative.push(total);
         }

@@ -42,6 +42,21 @@ pub enum DataKind {
     Task,
 }
 
+/// Where the episodes of a collection start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Starts {
+    /// Each policy from the initial conditions it is for (`scripted::spec`): the paper's data,
+    /// where each prior skill starts from the condition it undoes, so the start names the skill.
+    #[default]
+    Own,
+    /// Every prior policy from any of the task's initial conditions, drawn uniformly: openings are
+    /// also tried with the bottle in front of the drawer, bottle moves made from the open drawer,
+    /// and so on, so the start no longer says which skill the data does next (task data always
+    /// start from their own condition).
+    Any,
+}
+
 /// One policy of the mixture and its share of the episodes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PolicyShare {

@@ -62,6 +62,10 @@ pub struct DatasetConfig {
     pub seed: u64,
     /// Policy mixture, name -> weight (default: the paper's composition for the task).
     pub policies: Option<BTreeMap<String, f64>>,
+    /// Where the episodes start: "own" (each policy from the conditions it is for, the paper's
+    /// data) or "any" (every prior policy from any of the task's conditions; prior data only).
+    #[serde(default)]
+    pub starts: crate::data::Starts,
     /// Train on each episode only up to where its script ended (the paper's scripted
     /// trajectories end with the return to neutral, Appendix A.1 Algorithm 3), or on the whole
     /// fixed-length episode, idle hold included. Default: true for the prior data (its idle hold
@@ -311,6 +315,9 @@ impl Loaded {
         for (key, d, kind) in [("data.prior", &c.data.prior, DataKind::Prior), ("data.task", &c.data.task, DataKind::Task)] {
             if d.path.is_none() && d.transitions == 0 {
                 bail!("{key}: give a path to a dataset, or transitions to collect");
+            }
+            if kind == DataKind::Task && d.starts == crate::data::Starts::Any {
+                bail!("{key}.starts: the task data start from the task's own condition; \"any\" is for data.prior");
             }
             if let Some(p) = &d.policies {
                 if p.is_empty() {

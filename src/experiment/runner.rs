@@ -45,13 +45,14 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
         return p.clone();
     }
     let key = format!(
-        "{:?}|{:?}|{:?}|{}|{}|{:?}|{}|v{}|s{}",
+        "{:?}|{:?}|{:?}|{}|{}|{:?}|{:?}|{}|v{}|s{}",
         c.task,
         c.obs,
         kind,
         d.transitions,
         d.seed,
         d.policies,
+        d.starts,
         loaded.episode_len(),
         crate::data::FORMAT_VERSION,
         crate::scripted::SCRIPTS_VERSION
@@ -77,6 +78,7 @@ fn ensure_dataset(loaded: &Loaded, kind: DataKind, out: &Path, progress: bool) -
             transitions: d.transitions,
             seed: d.seed,
             policies,
+            starts: d.starts,
             episode_len: loaded.episode_len(),
             workers: c.data.workers.unwrap_or_else(|| loaded.workers()),
         };
