@@ -72,7 +72,8 @@ fn run(name: &str, n: usize, base: u64) -> Tally {
 }
 
 /// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2,
-/// scripts version 12 (version 11: grasp 0.79, pick_place 0.67, move_obstruction 0.91,
+/// scripts version 13 (version 12: drawer_open 0.79, drawer_close 0.99, close_top_open_bottom
+/// 0.76, the rest as now; version 11: grasp 0.79, pick_place 0.67, move_obstruction 0.91,
 /// grasp_distractor 0.41, pick_place_distractor 0.49, unhelpful 0.45, the rest as now; over 400
 /// episodes grasp 0.70 against 0.76, pick_place 0.80 against 0.75, move_obstruction 0.87 against
 /// 0.85).
@@ -80,10 +81,10 @@ const MEASURED: &[(&str, f64)] = &[
     ("grasp", 0.68),
     ("pick_place", 0.83),
     ("place", 0.97),
-    ("drawer_open", 0.79),
-    ("drawer_close", 0.99),
+    ("drawer_open", 0.92),
+    ("drawer_close", 1.00),
     ("top_drawer_close", 0.95),
-    ("close_top_open_bottom", 0.76),
+    ("close_top_open_bottom", 0.85),
     ("move_obstruction", 0.88),
     ("grasp_distractor", 0.38),
     ("pick_place_distractor", 0.46),
@@ -389,6 +390,28 @@ fn drawer_skills_end_back_at_neutral() {
     }
     println!("worst end: {:.1} mm, {:.1}° from the neutral start pose", worst.0 * 1e3, worst.1.to_degrees());
     assert!(short.is_empty(), "skills that did not end at neutral: {short:#?}");
+}
+
+/// Blocked 1 blocks: the open top drawer's floor lies over the bottom drawer's handle, so an
+/// opening started there (it does not know about the top drawer) does not open the bottom drawer,
+/// while close-top-then-open-bottom does. To scripts version 12 the opening's approach ran low,
+/// swept into the open top drawer's front and shoved it shut, and opened the bottom drawer 19
+/// times in 20 from blocked 1 (`start_anywhere`), so blocked 1 asked no more than the closed drawer.
+#[test]
+fn an_opening_from_blocked_1_is_stopped_by_the_top_drawer() {
+    let count = |name: &str| {
+        let (_, mut env, mut policy) = script_env(name);
+        let mut opened = 0;
+        for k in 0..8u64 {
+            env.reset("blocked_top_open", 45_000 + k).unwrap();
+            run_script(&mut env, policy.as_mut(), 45_000 + k);
+            opened += (event(&env, "bottom_drawer_open_fraction") > 0.95) as usize;
+        }
+        opened
+    };
+    let (direct, closing_first) = (count("drawer_open"), count("close_top_open_bottom"));
+    assert!(direct <= 1, "an opening from blocked 1 opened the bottom drawer {direct} times in 8");
+    assert!(closing_first >= 5, "close-top-then-open-bottom opened it only {closing_first} times in 8");
 }
 
 /// A grasp lifts as soon as its fingers have stopped closing: no step starts from a closed grip

@@ -21,6 +21,13 @@ const ALONG_X: f64 = FRAC_PI_2;
 const APPROACH_WITHIN: f64 = 0.008;
 /// Safe travel height above the scene (ee z).
 const TRAVEL_Z: f64 = 0.12;
+/// Height (ee z) of the approach to above the bottom drawer's handle, about the neutral pose's
+/// (0.17), as the original's opening keeps its height until it is over the handle: the fingertips
+/// (15 mm below) clear the open top drawer's front (top edge 0.145), so from blocked 1 the descent
+/// lands on the top drawer's floor, which lies over the handle. To version 12 the approach ran at
+/// `TRAVEL_Z`, swept into that front and shoved the top drawer shut on its way, and an opening
+/// started from blocked 1 opened the bottom drawer 19 times in 20: blocked 1 did not block.
+const APPROACH_Z: f64 = 0.175;
 /// How far a pull or push is aimed: past the drawers' 10 cm travel, so that it ends at the end
 /// stop (`PULLED_OPEN`, `PUSHED_CLOSED`) unless the fingers slip or the step limit comes first.
 const SLIDE: f64 = 0.13;
@@ -54,7 +61,7 @@ fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, pull: bool) -> Vec<Goa
     };
     let speed = uniform(rng, 0.5, 0.8);
     let mut goals = vec![
-        mv(Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(TRAVEL_Z) }, ALONG_X, Grip::Close, APPROACH_WITHIN, 16),
+        mv(Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(APPROACH_Z) }, ALONG_X, Grip::Close, APPROACH_WITHIN, 16),
         Goal::Move { to: Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(depth) }, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 10, speed: 0.7 },
         Goal::Slide { dy, yaw: ALONG_X, grip: Grip::Close, until, limit: 14, speed },
     ];

@@ -84,7 +84,10 @@ pub const NAMES: &[&str] = &[
 /// 12: a grasp lifts as soon as its fingers have stopped closing (`motion::Goal::Squeeze`,
 ///    usually the step after the close), not after a squeeze of 7–9 steps drawn per episode: the
 ///    data mostly stayed where it also lifted, and COG's actor stalled there.
-pub const SCRIPTS_VERSION: u32 = 12;
+/// 13: the drawer openings and closings approach the handle at about the neutral height (0.175)
+///    and descend there, so that from blocked 1 the open top drawer's floor stops them; at
+///    version 12 the approach at 0.12 shoved the top drawer shut and blocked 1 did not block.
+pub const SCRIPTS_VERSION: u32 = 13;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data
