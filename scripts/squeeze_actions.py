@@ -27,11 +27,12 @@ rest_z = np.median(starts[:, ix["obstruction_z"]])
 dxy = np.hypot(o[:, ix["ee_x"]] - o[:, ix["obstruction_x"]], o[:, ix["ee_y"]] - o[:, ix["obstruction_y"]])
 sel = (o[:, ix["gripper_open"]] < 0.5) & (dxy < 0.02) & (np.abs(o[:, ix["obstruction_z"]] - rest_z) < 0.005)
 move = np.linalg.norm(a[:, 0:3], axis=1)
+still, lift = move < 0.3, (move >= 0.3) & (a[:, 2] >= 0.3)
 print(f"prior transitions holding the bottle on the table (gripper closed, within 2 cm, bottle within 5 mm of its resting height {rest_z:.3f}): {sel.sum()} of {len(rows)}")
-print_parts(prior, ep, sel, [("near-still", move < 0.3), ("lift", (move >= 0.3) & (a[:, 2] >= 0.3)), ("other", (move >= 0.3) & (a[:, 2] < 0.3))])
+print_parts(prior, ep, sel, [("near-still", still), ("lift", lift), ("other", ~still & ~lift)])
 if sel.any():
     print(f"  mean action there: " + " ".join(f"{v:+.2f}" for v in a[sel].mean(0)))
 moved = np.hypot(o[:, ix["obstruction_x"]] - starts[ep, ix["obstruction_x"]], o[:, ix["obstruction_y"]] - starts[ep, ix["obstruction_y"]])
 for label, where in [("where the bottle started (moved < 2 cm: the grasp)", moved < 0.02), ("elsewhere (the put-down)", moved >= 0.02)]:
     k = sel & where
-    print(f"{label}: {k.sum()}, near-still {(k & (move < 0.3)).sum()}, lift {(k & (move >= 0.3) & (a[:, 2] >= 0.3)).sum()}")
+    print(f"{label}: {k.sum()}, near-still {(k & still).sum()}, lift {(k & lift).sum()}")

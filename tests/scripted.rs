@@ -31,8 +31,13 @@ impl Tally {
     }
 }
 
-/// Runs `n` episodes of `name` (conditions in turn, seeds base..base+n) on two threads.
+/// Runs `n` episodes of `name` (its own conditions in turn, seeds base..base+n) on two threads.
 fn run(name: &str, n: usize, base: u64) -> Tally {
+    run_in(name, scripted::spec(name).unwrap().conditions, n, base)
+}
+
+/// `run` from the given initial conditions (in turn) instead of the policy's own.
+fn run_in(name: &str, conditions: &[&str], n: usize, base: u64) -> Tally {
     let spec = scripted::spec(name).unwrap();
     let worker = |k: usize| {
         let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
@@ -42,7 +47,7 @@ fn run(name: &str, n: usize, base: u64) -> Tally {
         let mut t = Tally::default();
         for e in (k..n).step_by(2) {
             let seed = base + e as u64;
-            let condition = spec.conditions[e % spec.conditions.len()];
+            let condition = conditions[e % conditions.len()];
             env.reset(condition, seed).unwrap();
             let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
             policy.reset(&env, &mut rng);
@@ -191,31 +196,12 @@ fn measure() {
 #[test]
 #[ignore]
 fn start_anywhere() {
-    let n: u64 = std::env::var("SCRIPTED_EPISODES").ok().and_then(|v| v.parse().ok()).unwrap_or(20);
-    let conditions = cog::env::TaskKind::Drawer.conditions();
+    let n: usize = std::env::var("SCRIPTED_EPISODES").ok().and_then(|v| v.parse().ok()).unwrap_or(20);
     for name in scripted::NAMES.iter().filter(|n| scripted::spec(n).unwrap().task.name() == "drawer" && !scripted::spec(n).unwrap().task_data) {
-        let (_, mut env, mut policy) = script_env(name);
-        let touched = env.event_names().iter().position(|e| *e == "target_touched").unwrap();
         let mut line = format!("{name:22}");
-        for c in conditions {
-            let (mut ok, mut touches) = (0, 0);
-            for e in 0..n {
-                env.reset(c, 70_000 + e).unwrap();
-                let mut rng = ChaCha8Rng::seed_from_u64(e);
-                policy.reset(&env, &mut rng);
-                let mut t = false;
-                loop {
-                    let a = policy.act(&env, &mut rng);
-                    let s = env.step(&a).unwrap();
-                    t |= s.events[touched] > 0.5;
-                    if s.truncated {
-                        break;
-                    }
-                }
-                ok += policy.succeeded(&env) as usize;
-                touches += t as usize;
-            }
-            line += &format!(" | {c}: {ok:2}/{n} ok, {touches} touch the target");
+        for c in cog::env::TaskKind::Drawer.conditions() {
+            let t = run_in(name, &[c], n, 70_000);
+            line += &format!(" | {c}: {:2}/{n} ok, {} touch the target", t.successes, t.touched_target);
         }
         println!("{line}");
     }
@@ -425,8 +411,7 @@ fn an_opening_from_blocked_1_is_stopped_by_the_top_drawer() {
 #[test]
 fn grasps_lift_once_the_fingers_settle() {
     use cog::env::GRIPPER_ACTION;
-    use cog::env::robot::Gripper;
-    use cog::scripted::motion::SETTLED_FINGER_SPEED;
+    use cog::scripted::motion::grip_settled;
     let (mut grasps, mut settled_holds, mut squeeze_steps) = (0usize, Vec::new(), 0usize);
     for name in ["grasp", "move_obstruction", "take_target"] {
         let (spec, mut env, mut policy) = script_env(name);
@@ -452,8 +437,7 @@ fn grasps_lift_once_the_fingers_settle() {
                     return;
                 }
                 squeeze_steps += 1;
-                let robot = &env.sim.robot;
-                if robot.gripper == Gripper::Closed && robot.finger_opening_rate(&env.sim.data) > -SETTLED_FINGER_SPEED {
+                if grip_settled(env) {
                     settled_holds.push(format!("{name} seed {seed} step {}", env.t()));
                 }
             });

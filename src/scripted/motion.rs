@@ -241,8 +241,7 @@ impl Plan {
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
                 }
                 Goal::Squeeze { limit } => {
-                    let settled = env.sim.robot.gripper == Gripper::Closed && env.sim.robot.finger_opening_rate(&env.sim.data) > -SETTLED_FINGER_SPEED;
-                    if settled || self.t >= limit {
+                    if grip_settled(env) || self.t >= limit {
                         self.advance(env);
                         continue;
                     }
@@ -315,6 +314,12 @@ pub fn noisy(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng) -> Action {
         a[k] = v as f32;
     }
     a
+}
+
+/// Whether a closed grip has settled: the latch closed and the fingers no longer closing faster
+/// than [`SETTLED_FINGER_SPEED`] (where [`Goal::Squeeze`] ends).
+pub fn grip_settled(env: &Environment) -> bool {
+    env.sim.robot.gripper == Gripper::Closed && env.sim.robot.finger_opening_rate(&env.sim.data) > -SETTLED_FINGER_SPEED
 }
 
 pub fn ee(env: &Environment) -> [f64; 3] {
