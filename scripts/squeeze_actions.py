@@ -6,7 +6,9 @@ height), split by action — near-still (translation command shorter than 0.3), 
 ≥ 0.3), something else — with each part's count per prior skill, then the same split for the
 bottle where its episode started (within 2 cm: the grasp's squeeze) and elsewhere (the put-down
 in the box). The grasp's are the states where COG's actor stalls from blocked 2 (results/README.md,
-session 12): a unimodal policy fitted to them commands about their average there.
+session 12): a unimodal policy fitted to them commands about their average there. Last, over the
+bottle moves' episodes, how many steps lie from the grasp's close command (gripper action below
+−0.5) to its first lift command (z action above 0.5).
 
     PYTHONPATH=.deps/numpy python3 scripts/squeeze_actions.py runs/drawer_state_v11_cog_bc/data/prior-*.npz
 """
@@ -36,3 +38,14 @@ moved = np.hypot(o[:, ix["obstruction_x"]] - starts[ep, ix["obstruction_x"]], o[
 for label, where in [("where the bottle started (moved < 2 cm: the grasp)", moved < 0.02), ("elsewhere (the put-down)", moved >= 0.02)]:
     k = sel & where
     print(f"{label}: {k.sum()}, near-still {(k & still).sum()}, lift {(k & lift).sum()}")
+names = [p["name"] for p in meta["policies"]]
+gaps = []
+for e in np.flatnonzero(prior["episode_policy"] == names.index("move_obstruction")):
+    acts = prior["actions"][prior["episode_starts"][e]:prior["episode_starts"][e] + prior["episode_lengths"][e]]
+    close = np.flatnonzero(acts[:, 6] < -0.5)
+    lift = np.flatnonzero(acts[:, 2] > 0.5)
+    lift = lift[lift > close[0]] if len(close) else lift[:0]
+    if len(lift):
+        gaps.append(int(lift[0] - close[0]))
+counts = np.bincount(gaps) if gaps else np.zeros(1, int)
+print(f"bottle moves, steps from the close to the first lift ({len(gaps)} grasps): " + ", ".join(f"{k}: {c}" for k, c in enumerate(counts) if c))
