@@ -41,11 +41,11 @@ for label, where in [("where the bottle started (moved < 2 cm: the grasp)", move
 names = [p["name"] for p in meta["policies"]]
 gaps = []
 for e in np.flatnonzero(prior["episode_policy"] == names.index("move_obstruction")):
-    acts = prior["actions"][prior["episode_starts"][e]:prior["episode_starts"][e] + prior["episode_lengths"][e]]
-    close = np.flatnonzero(acts[:, 6] < -0.5)
-    lift = np.flatnonzero(acts[:, 2] > 0.5)
-    lift = lift[lift > close[0]] if len(close) else lift[:0]
-    if len(lift):
-        gaps.append(int(lift[0] - close[0]))
+    acts = a[ep == e]  # the episode's training transitions, in order
+    closes = np.flatnonzero(acts[:, 6] < -0.5)
+    lifts = np.flatnonzero(acts[:, 2] > 0.5)
+    lifts = lifts[lifts > closes[0]] if len(closes) else lifts[:0]
+    if len(lifts):
+        gaps.append(int(lifts[0] - closes[0]))
 counts = np.bincount(gaps) if gaps else np.zeros(1, int)
 print(f"bottle moves, steps from the close to the first lift ({len(gaps)} grasps): " + ", ".join(f"{k}: {c}" for k, c in enumerate(counts) if c))
