@@ -140,6 +140,15 @@ fn a_tiny_experiment_runs_end_to_end() {
     let o = Command::new(env!("CARGO_BIN_EXE_cog")).args(["q-profile", cfg.to_str().unwrap(), "--method", "bc_all"]).output().unwrap();
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not an RL method"), "{}", String::from_utf8_lossy(&o.stderr));
+    // A run made with `run-experiment --output DIR` is found with `q-profile --output DIR`.
+    let elsewhere = dir.path().join("elsewhere.toml");
+    std::fs::write(&elsewhere, tiny_config(&dir.path().join("nowhere"), r#""bc_all", "cog""#, "")).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_cog")).args(["q-profile", elsewhere.to_str().unwrap(), "--seed", "1"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no checkpoint"), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(env!("CARGO_BIN_EXE_cog")).args(["q-profile", elsewhere.to_str().unwrap(), "--seed", "1", "--output", out.to_str().unwrap()]).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && text.contains("cog-s1 at step"), "{text}{}", String::from_utf8_lossy(&o.stderr));
 }
 
 #[test]

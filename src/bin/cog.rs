@@ -160,6 +160,10 @@ enum Command {
         /// move_obstruction): where along a skill the value stops.
         #[arg(long)]
         skill: Option<String>,
+        /// The run's output folder, if it was given to run-experiment as `--output` (default:
+        /// the config's `output`).
+        #[arg(long, value_name = "DIR")]
+        output: Option<PathBuf>,
     },
     /// Measure speed on this machine (one thread) and print a table.
     #[command(subcommand)]
@@ -420,8 +424,11 @@ fn main() -> ExitCode {
         Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, out } => {
             collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, &out)
         }
-        Command::QProfile { config, method, seed, skill } => (|| {
-            let loaded = cog::experiment::config::Loaded::from_file(&config)?;
+        Command::QProfile { config, method, seed, skill, output } => (|| {
+            let mut loaded = cog::experiment::config::Loaded::from_file(&config)?;
+            if let Some(o) = output {
+                loaded.config.output = Some(o);
+            }
             let m: cog::experiment::config::Method = serde_json::from_value(serde_json::Value::String(method.clone()))
                 .map_err(|_| anyhow::anyhow!("--method {method}: unknown (valid: cog, no_prior, bc_init, sac)"))?;
             print!("{}", cog::experiment::runner::q_profile(&loaded, m, seed, skill.as_deref())?);
