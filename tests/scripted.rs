@@ -87,9 +87,11 @@ const MEASURED: &[(&str, f64)] = &[
     ("pick_place", 0.83),
     ("place", 0.97),
     ("drawer_open", 0.92),
+    ("drawer_open_suboptimal", 0.06),
     ("drawer_close", 1.00),
     ("top_drawer_close", 0.95),
     ("close_top_open_bottom", 0.85),
+    ("close_top_open_bottom_suboptimal", 0.08),
     ("move_obstruction", 0.88),
     ("grasp_distractor", 0.38),
     ("pick_place_distractor", 0.46),
@@ -141,7 +143,7 @@ fn pick_place_success_rates_stay_in_their_bands() {
 
 #[test]
 fn drawer_skill_success_rates_stay_in_their_bands() {
-    check_band(&["drawer_open", "drawer_close", "top_drawer_close", "close_top_open_bottom", "move_obstruction"]);
+    check_band(&["drawer_open", "drawer_open_suboptimal", "drawer_close", "top_drawer_close", "close_top_open_bottom", "close_top_open_bottom_suboptimal", "move_obstruction"]);
 }
 
 #[test]
@@ -514,6 +516,45 @@ fn a_drawer_close_never_ends_in_the_handles_gap() {
     }
     assert!(successes >= 10 && closed > 20, "only {successes} of 20 closes succeeded ({closed} steps at the closed drawer): the test does not see their ends");
     assert!(in_gap.is_empty(), "{} of {closed} steps at the closed drawer with the fingers in the handle's gap: {in_gap:#?}", in_gap.len());
+}
+
+/// The suboptimal openings (`drawer_open_suboptimal`, `close_top_open_bottom_suboptimal`, for
+/// per-condition priors) reach the state the openings pull from — fingers down in the closed
+/// drawer's handle gap — and there push along +y in about half of their steps where
+/// `drawer_open` and `close_top_open_bottom` always pull along −y; each ends its script (neutral)
+/// inside the episode, nearly always (the dithered pull runs up to 40 steps). That look-alike start with both directions after it is
+/// what a prior mixing the two is for (`src/scripted/drawer.rs`).
+#[test]
+fn the_suboptimal_opening_dithers_where_the_opening_pulls() {
+    let mut bad = Vec::new();
+    for (name, dithers) in [("drawer_open", false), ("drawer_open_suboptimal", true), ("close_top_open_bottom", false), ("close_top_open_bottom_suboptimal", true)] {
+        let (spec, mut env, mut policy) = script_env(name);
+        let hook = env.sim.model.site("bottom_handle_hook").unwrap();
+        let (mut hooked, mut pushes, mut steps, mut finished) = (0usize, 0usize, 0usize, 0usize);
+        for seed in 34_000..34_020u64 {
+            env.reset(spec.conditions[0], seed).unwrap();
+            let mut entered = false;
+            run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed), |env, a| {
+                let p = env.sim.robot.ee_pos(&env.sim.data);
+                let h = env.sim.data.site_xpos(hook);
+                if event(env, "bottom_drawer_open_fraction") < 0.05 && (p[1] - h[1]).abs() < 0.015 && p[2] < 0.06 {
+                    entered = true;
+                    pushes += (a[1] > 0.2) as usize;
+                    steps += 1;
+                }
+            });
+            hooked += entered as usize;
+            finished += policy.finished() as usize;
+        }
+        let share = pushes as f64 / steps.max(1) as f64;
+        println!("{name}: {hooked}/20 reach the gap; there {pushes} of {steps} steps push along +y; {finished}/20 finish");
+        assert!(hooked >= 15, "{name}: only {hooked} of 20 episodes reach the handle's gap");
+        assert!(finished >= 18, "{name}: the script ended inside the episode in only {finished} of 20");
+        if (dithers && share < 0.3) || (!dithers && share > 0.05) {
+            bad.push(format!("{name}: {share:.2} of its steps in the gap push"));
+        }
+    }
+    assert!(bad.is_empty(), "{bad:?}");
 }
 
 /// The bottle moves (`move_obstruction`, from blocked 2) leave the bottle standing where the

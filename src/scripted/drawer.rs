@@ -40,6 +40,27 @@ const IN_FRONT_OF_BAR: f64 = 0.045;
 /// Opened fraction at which a push ends (the task counts < 0.05 as closed).
 const PUSHED_CLOSED: f32 = 0.005;
 
+/// Which way a hooked stroke goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stroke {
+    /// Opening: from the gap behind the bar, along −y to the open end stop.
+    Pull,
+    /// Closing: from in front of the bar, along +y to the closed stop.
+    Push,
+    /// The suboptimal opening's pull: as `Pull`, but each step's command along y is reversed
+    /// with probability ½, for up to `DITHERED_STEPS` steps.
+    Dithered,
+}
+
+/// Most steps of the dithered pull: its net travel is a random walk that the closed stop
+/// reflects, so it opens the drawer only sometimes (the original's dithering ran until the drawer
+/// was open or the episode ended); 40 lets close-then-open end inside 80 steps nearly always.
+const DITHERED_STEPS: usize = 40;
+/// The dithered pull's speed, as a fraction of the pulls' (0.5–0.8): at full speed its reversals
+/// jerked the drawer so that the object inside slid against the fingers in 1.5 % of the episodes
+/// (the prior never touches it).
+const DITHERED_SPEED: f64 = 0.5;
+
 /// Opening: hook the bottom drawer's bar handle with closed fingers lined up along it, above the
 /// hook point, down into the gap behind the bar, pull along −y until the drawer is at its open end
 /// stop, straight back up. Closing (`pull` false): the same, but down in front of the bar, push it
@@ -49,23 +70,25 @@ const PUSHED_CLOSED: f32 = 0.005;
 /// from the gap, the data held still or lifted there in 31 % of its transitions (version 8),
 /// and a policy stalled there (results/README.md, attempt "drawer, push in front").
 /// Randomised: position along the bar ±2 cm, depth 3–4 cm, the reach threshold, and the speed.
-fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, pull: bool) -> Vec<Goal> {
+/// `Stroke::Dithered` hooks as the opening does and then dithers (see `drawer_open_suboptimal`).
+fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) -> Vec<Goal> {
     let hook = site(env, "bottom_handle_hook");
     let jx = uniform(rng, -0.02, 0.02);
     let depth = uniform(rng, 0.03, 0.04);
     let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
-    let (dy, oy, until) = if pull {
-        (-SLIDE, 0.0, Check::EventAbove("bottom_drawer_open_fraction", PULLED_OPEN))
-    } else {
-        (SLIDE, -IN_FRONT_OF_BAR, Check::EventBelow("bottom_drawer_open_fraction", PUSHED_CLOSED))
+    let (dy, oy, until) = match stroke {
+        Stroke::Pull => (-SLIDE, 0.0, Check::EventAbove("bottom_drawer_open_fraction", PULLED_OPEN)),
+        Stroke::Push => (SLIDE, -IN_FRONT_OF_BAR, Check::EventBelow("bottom_drawer_open_fraction", PUSHED_CLOSED)),
+        Stroke::Dithered => (-SLIDE, 0.0, Check::EventAbove("bottom_drawer_open_fraction", PULLED_OPEN)),
     };
     let speed = uniform(rng, 0.5, 0.8);
+    let (limit, reverse, speed) = if stroke == Stroke::Dithered { (DITHERED_STEPS, 0.5, speed * DITHERED_SPEED) } else { (14, 0.0, speed) };
     let mut goals = vec![
         mv(Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(APPROACH_Z) }, ALONG_X, Grip::Close, APPROACH_WITHIN, 16),
         Goal::Move { to: Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(depth) }, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 10, speed: 0.7 },
-        Goal::Slide { dy, yaw: ALONG_X, grip: Grip::Close, until, limit: 14, speed },
+        Goal::Slide { dy, yaw: ALONG_X, grip: Grip::Close, until, limit, speed, reverse },
     ];
-    if !pull {
+    if stroke == Stroke::Push {
         goals.push(Goal::Wait { grip: Grip::Keep, steps: 2 });
     }
     // Straight up (moving in y now would drag the drawer back).
@@ -86,7 +109,7 @@ fn push_top_closed(env: &Environment, rng: &mut ChaCha8Rng) -> Vec<Goal> {
         mv(above, ALONG_X, Grip::Close, 0.02, 16),
         Goal::Move { to: front, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 8, speed: 0.7 },
         // The fingers start 3 cm in front of the drawer face.
-        Goal::Slide { dy: SLIDE + 0.03, yaw: ALONG_X, grip: Grip::Close, until, limit: 14, speed },
+        Goal::Slide { dy: SLIDE + 0.03, yaw: ALONG_X, grip: Grip::Close, until, limit: 14, speed, reverse: 0.0 },
         mv(Point::Anchor { offset: [0.0, -0.04, 0.03], z: None }, ALONG_X, Grip::Close, 0.02, 6),
     ]
 }
@@ -98,12 +121,24 @@ fn finish(mut goals: Vec<Goal>, grip: Grip) -> Vec<Goal> {
 
 /// Algorithm 3, opening: from the closed drawer, hook, pull along −y, release, neutral.
 pub fn drawer_open(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
-    (finish(hook_and_move(env, rng, true), Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
+    (finish(hook_and_move(env, rng, Stroke::Pull), Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
+}
+
+/// The suboptimal opening of the original's per-condition priors (roboverse's
+/// `DrawerOpenTransferSuboptimal`, read there, not copied): from the closed drawer, the opening's
+/// approach and hook, then a pull at half the pulls' speed whose direction each step is a coin
+/// flip (pull or push), until the drawer is open or `DITHERED_STEPS` have passed; straight up,
+/// neutral. Mixed with `drawer_open`, a prior of this one condition has partial success, as the
+/// paper's 40–50 %, and at the hooked handle holds both directions: behaviour cloning imitates their mixture (a mean
+/// near no motion), Q-learning can tell the pull that leads on to the task's start from the push.
+/// Not in the paper's mixture (`default_policies`).
+pub fn drawer_open_suboptimal(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    (finish(hook_and_move(env, rng, Stroke::Dithered), Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
 }
 
 /// Algorithm 3, closing: from the open drawer, hook, push along +y, release, neutral.
 pub fn drawer_close(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
-    (finish(hook_and_move(env, rng, false), Grip::Open), Check::EventBelow("bottom_drawer_open_fraction", 0.05))
+    (finish(hook_and_move(env, rng, Stroke::Push), Grip::Open), Check::EventBelow("bottom_drawer_open_fraction", 0.05))
 }
 
 /// From blocked 1: push the top drawer closed, neutral.
@@ -115,7 +150,17 @@ pub fn top_drawer_close(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, 
 pub fn close_top_open_bottom(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
     let mut goals = push_top_closed(env, rng);
     goals.push(Goal::Neutral { grip: Grip::Open, steps: BETWEEN_STEPS });
-    goals.extend(hook_and_move(env, rng, true));
+    goals.extend(hook_and_move(env, rng, Stroke::Pull));
+    (finish(goals, Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
+}
+
+/// The suboptimal close-then-open of the original's blocked-1 prior (roboverse's
+/// `DrawerCloseOpenTransferSuboptimal`: its bottom opening is the suboptimal one): from blocked 1,
+/// close the top drawer, neutral, then the dithered pull of `drawer_open_suboptimal`.
+pub fn close_top_open_bottom_suboptimal(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    let mut goals = push_top_closed(env, rng);
+    goals.push(Goal::Neutral { grip: Grip::Open, steps: BETWEEN_STEPS });
+    goals.extend(hook_and_move(env, rng, Stroke::Dithered));
     (finish(goals, Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
 }
 

@@ -47,9 +47,11 @@ pub const NAMES: &[&str] = &[
     "pick_place",
     "place",
     "drawer_open",
+    "drawer_open_suboptimal",
     "drawer_close",
     "top_drawer_close",
     "close_top_open_bottom",
+    "close_top_open_bottom_suboptimal",
     "move_obstruction",
     "grasp_distractor",
     "pick_place_distractor",
@@ -87,6 +89,10 @@ pub const NAMES: &[&str] = &[
 /// 13: the drawer openings and closings approach the handle at about the neutral height (0.175)
 ///    and descend there, so that from blocked 1 the open top drawer's floor stops them; at
 ///    version 12 the approach at 0.12 shoved the top drawer shut and blocked 1 did not block.
+///
+/// Added without a raise, as no mixture that existed draws them (the others' streams are
+/// unchanged): `drawer_open_suboptimal` and `close_top_open_bottom_suboptimal` (session 15),
+/// for priors of one condition as the original's (results/README.md).
 pub const SCRIPTS_VERSION: u32 = 13;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
@@ -117,9 +123,11 @@ pub fn spec(name: &str) -> Result<PolicySpec> {
         "pick_place" => s(PickPlace, &["object_on_table"], false),
         "place" => s(PickPlace, &["object_in_gripper"], true),
         "drawer_open" => s(Drawer, &["closed_drawer"], false),
+        "drawer_open_suboptimal" => s(Drawer, &["closed_drawer"], false),
         "drawer_close" => s(Drawer, &["open_drawer"], false),
         "top_drawer_close" => s(Drawer, &["blocked_top_open"], false),
         "close_top_open_bottom" => s(Drawer, &["blocked_top_open"], false),
+        "close_top_open_bottom_suboptimal" => s(Drawer, &["blocked_top_open"], false),
         "move_obstruction" => s(Drawer, &["blocked_obstacle"], false),
         "grasp_distractor" => s(Drawer, ALL_DRAWER, false),
         "pick_place_distractor" => s(Drawer, ALL_DRAWER, false),
@@ -137,9 +145,11 @@ pub fn make(name: &str) -> Result<Box<dyn Policy>> {
         "pick_place" => ("pick_place", pick_place::pick_place),
         "place" => ("place", pick_place::place),
         "drawer_open" => ("drawer_open", drawer::drawer_open),
+        "drawer_open_suboptimal" => ("drawer_open_suboptimal", drawer::drawer_open_suboptimal),
         "drawer_close" => ("drawer_close", drawer::drawer_close),
         "top_drawer_close" => ("top_drawer_close", drawer::top_drawer_close),
         "close_top_open_bottom" => ("close_top_open_bottom", drawer::close_top_open_bottom),
+        "close_top_open_bottom_suboptimal" => ("close_top_open_bottom_suboptimal", drawer::close_top_open_bottom_suboptimal),
         "move_obstruction" => ("move_obstruction", drawer::move_obstruction),
         "grasp_distractor" => ("grasp_distractor", drawer::grasp_distractor),
         "pick_place_distractor" => ("pick_place_distractor", drawer::pick_place_distractor),

@@ -101,8 +101,9 @@ pub enum Goal {
     /// point, or after `limit` steps. Its end is a function of
     /// the state (the drawer's opened fraction is observed), not of a travel drawn per episode:
     /// at the same state the data never both pulls on and lets go (results/README.md, attempt
-    /// "drawer, end stop").
-    Slide { dy: f64, yaw: f64, grip: Grip, until: Check, limit: usize, speed: f64 },
+    /// "drawer, end stop"). `reverse`: the chance that a step's command along y is reversed
+    /// (0 for every script but the suboptimal opening's dithered pull).
+    Slide { dy: f64, yaw: f64, grip: Grip, until: Check, limit: usize, speed: f64, reverse: f64 },
 }
 
 /// A move at full speed.
@@ -222,7 +223,7 @@ impl Plan {
                     steer(&mut cmd, p, target, speed);
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
                 }
-                Goal::Slide { dy, yaw, grip, until, limit, speed } => {
+                Goal::Slide { dy, yaw, grip, until, limit, speed, reverse } => {
                     let target = [self.anchor[0], self.anchor[1] + dy, self.anchor[2]];
                     if until.holds(env) || dist3(p, target) < 0.01 || self.t >= limit {
                         self.advance(env);
@@ -230,6 +231,10 @@ impl Plan {
                     }
                     self.yaw = yaw;
                     steer(&mut cmd, p, target, speed);
+                    // Drawn only where it can happen, so that the other scripts' streams are as before.
+                    if reverse > 0.0 && rng.gen_bool(reverse) {
+                        cmd[1] = -cmd[1];
+                    }
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
                 }
                 Goal::Wait { grip, steps } => {
