@@ -63,7 +63,7 @@ const DITHERED_SPEED: f64 = 0.5;
 
 /// Opening: hook the bottom drawer's bar handle with closed fingers lined up along it, above the
 /// hook point, down into the gap behind the bar, pull along −y until the drawer is at its open end
-/// stop, straight back up. Closing (`pull` false): the same, but down in front of the bar, push it
+/// stop, straight back up. Closing (`Stroke::Push`): the same, but down in front of the bar, push it
 /// along +y until the drawer is at its closed stop, hold 2 steps (the drawer rebounds ~1 cm off
 /// the stop unless held), straight up. Pushing from in front of the bar keeps the end of a close
 /// 4.5 cm away from the state where an opening pulls (fingers in the gap of the closed drawer):
@@ -77,9 +77,8 @@ fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) -> Vec
     let depth = uniform(rng, 0.03, 0.04);
     let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
     let (dy, oy, until) = match stroke {
-        Stroke::Pull => (-SLIDE, 0.0, Check::EventAbove("bottom_drawer_open_fraction", PULLED_OPEN)),
+        Stroke::Pull | Stroke::Dithered => (-SLIDE, 0.0, Check::EventAbove("bottom_drawer_open_fraction", PULLED_OPEN)),
         Stroke::Push => (SLIDE, -IN_FRONT_OF_BAR, Check::EventBelow("bottom_drawer_open_fraction", PUSHED_CLOSED)),
-        Stroke::Dithered => (-SLIDE, 0.0, Check::EventAbove("bottom_drawer_open_fraction", PULLED_OPEN)),
     };
     let speed = uniform(rng, 0.5, 0.8);
     let (limit, reverse, speed) = if stroke == Stroke::Dithered { (DITHERED_STEPS, 0.5, speed * DITHERED_SPEED) } else { (14, 0.0, speed) };
@@ -129,8 +128,8 @@ pub fn drawer_open(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check
 /// approach and hook, then a pull at half the pulls' speed whose direction each step is a coin
 /// flip (pull or push), until the drawer is open or `DITHERED_STEPS` have passed; straight up,
 /// neutral. Mixed with `drawer_open`, a prior of this one condition has partial success, as the
-/// paper's 40–50 %, and at the hooked handle holds both directions: behaviour cloning imitates their mixture (a mean
-/// near no motion), Q-learning can tell the pull that leads on to the task's start from the push.
+/// paper's 40–50 %, and at the hooked handle holds both directions: behaviour cloning imitates
+/// their mixture, Q-learning can tell the pull that leads on to the task's start from the push.
 /// Not in the paper's mixture (`default_policies`).
 pub fn drawer_open_suboptimal(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
     (finish(hook_and_move(env, rng, Stroke::Dithered), Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
