@@ -34,17 +34,20 @@ def main():
         for c in cells:
             pts = [p for p in c["curve"] if p["step"] >= args.start]
             print(f"{path} {args.method}-s{c['seed']}")
-            for cond in CONDS:
+            # A run evaluated from some of the conditions only ([eval] conditions) has only those.
+            for cond in [k for k in CONDS if pts and k in pts[0]["success"]]:
                 v = [p["success"][cond] for p in pts]
                 pooled[cond] += v
                 print(f"  {cond:<17} mean {sum(v) / len(v):.2f}  [{' '.join(f'{x:.1f}' for x in v)}]")
     o, cl, b1 = pooled["open_drawer"], pooled["closed_drawer"], pooled["blocked_top_open"]
     print(f"pooled: {len(o)} evaluations from step {args.start}")
-    print(f"  corr(open, closed) {corr(o, cl):.2f}   corr(open, blocked 1) {corr(o, b1):.2f}   corr(closed, blocked 1) {corr(cl, b1):.2f}")
+    pairs = [(name, v) for name, v in [("closed", cl), ("blocked 1", b1)] if len(v) == len(o)]
+    print("  " + "   ".join([f"corr(open, {n}) {corr(o, v):.2f}" for n, v in pairs] + ([f"corr(closed, blocked 1) {corr(cl, b1):.2f}"] if len(pairs) == 2 else [])))
     for name, keep in [("open < 0.5", lambda x: x < 0.5), ("open >= 0.8", lambda x: x >= 0.8)]:
-        sel = [(y, z) for x, y, z in zip(o, cl, b1) if keep(x)]
+        sel = [i for i, x in enumerate(o) if keep(x)]
         if sel:
-            print(f"  when {name:<11} (n {len(sel):>2}): closed mean {sum(y for y, _ in sel) / len(sel):.2f}, blocked 1 mean {sum(z for _, z in sel) / len(sel):.2f}")
+            means = ", ".join(f"{n} mean {sum(v[i] for i in sel) / len(sel):.2f}" for n, v in pairs)
+            print(f"  when {name:<11} (n {len(sel):>2}): {means}")
 
 
 if __name__ == "__main__":
