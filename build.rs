@@ -40,9 +40,15 @@ fn libtorch_lib_dir() -> PathBuf {
     fail("LIBTORCH is not set (.cargo/config.toml sets it to .libtorch)");
 }
 
+/// What decides a binary's behaviour: a change to a tracked file here marks the build
+/// "+uncommitted".
+const CODE_PATHS: &[&str] = &["src", "build.rs", "Cargo.toml", "Cargo.lock", "mjcf", "configs"];
+
 /// The commit the binary is built from (`COG_BUILD_COMMIT`, empty outside a git checkout), for
 /// the "code version" of every result: asking git at run time would name whatever the checkout
-/// holds by then, not what the running binary was built from.
+/// holds by then, not what the running binary was built from. "+uncommitted" follows it when
+/// tracked code (`CODE_PATHS`) differed from that commit at build time: such a result names the
+/// commit it started from, not one that holds its code.
 fn build_commit() {
     let git = |args: &[&str]| {
         std::process::Command::new("git")
@@ -52,8 +58,17 @@ fn build_commit() {
             .filter(|o| o.status.success())
             .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
     };
-    let commit = git(&["rev-parse", "--short", "HEAD"]).unwrap_or_default();
+    let mut commit = git(&["rev-parse", "--short", "HEAD"]).unwrap_or_default();
+    let mut status = vec!["status", "--porcelain", "--untracked-files=no", "--"];
+    status.extend_from_slice(CODE_PATHS);
+    if !commit.is_empty() && git(&status).is_some_and(|s| !s.is_empty()) {
+        commit.push_str("+uncommitted");
+    }
     println!("cargo:rustc-env=COG_BUILD_COMMIT={commit}");
+    // An edit may make the tree differ from the commit, or no longer differ.
+    for p in CODE_PATHS {
+        println!("cargo:rerun-if-changed={p}");
+    }
     // A commit moves HEAD or the branch it points to; rerun then (and only then).
     if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
         println!("cargo:rerun-if-changed={dir}/HEAD");
