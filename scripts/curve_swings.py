@@ -42,7 +42,10 @@ def main():
     o, cl, b1 = pooled["open_drawer"], pooled["closed_drawer"], pooled["blocked_top_open"]
     print(f"pooled: {len(o)} evaluations from step {args.start}")
     pairs = [(name, v) for name, v in [("closed", cl), ("blocked 1", b1)] if len(v) == len(o)]
-    print("  " + "   ".join([f"corr(open, {n}) {corr(o, v):.2f}" for n, v in pairs] + ([f"corr(closed, blocked 1) {corr(cl, b1):.2f}"] if len(pairs) == 2 else [])))
+    corrs = [f"corr(open, {n}) {corr(o, v):.2f}" for n, v in pairs]
+    if len(pairs) == 2:
+        corrs.append(f"corr(closed, blocked 1) {corr(cl, b1):.2f}")
+    print("  " + "   ".join(corrs))
     for name, keep in [("open < 0.5", lambda x: x < 0.5), ("open >= 0.8", lambda x: x >= 0.8)]:
         sel = [i for i, x in enumerate(o) if keep(x)]
         if sel:

@@ -488,6 +488,13 @@ fn drawer_pulls_and_pushes_end_at_the_end_stop() {
     assert!(dragging.is_empty() && mean < 0.1, "{} of {at_stop} steps at the end stop still drag the drawer (mean {mean:.2}): {dragging:#?}", dragging.len());
 }
 
+/// The end-effector within 1.5 cm (y) of the hook point and below 6 cm: the fingers down in the
+/// gap behind the bottom drawer's bar, where the openings pull from.
+fn fingers_in_the_handles_gap(env: &Environment, hook: usize) -> bool {
+    let (p, h) = (env.sim.robot.ee_pos(&env.sim.data), env.sim.data.site_xpos(hook));
+    (p[1] - h[1]).abs() < 0.015 && p[2] < 0.06
+}
+
 /// Closing the bottom drawer pushes its bar from in front, so that a close never holds still or
 /// lifts with the fingers in the gap behind the bar of the closed drawer — where every opening
 /// starts its pull. Scripts version 8 pushed from inside the gap, and 31 % of the prior's
@@ -503,11 +510,10 @@ fn a_drawer_close_never_ends_in_the_handles_gap() {
     for seed in 32_000..32_020u64 {
         env.reset(spec.conditions[0], seed).unwrap();
         run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed), |env, _| {
-            let p = env.sim.robot.ee_pos(&env.sim.data);
-            let h = env.sim.data.site_xpos(hook);
             if event(env, "bottom_drawer_open_fraction") < 0.05 {
                 closed += 1;
-                if (p[1] - h[1]).abs() < 0.015 && p[2] < 0.06 {
+                if fingers_in_the_handles_gap(env, hook) {
+                    let (p, h) = (env.sim.robot.ee_pos(&env.sim.data), env.sim.data.site_xpos(hook));
                     in_gap.push(format!("seed {seed} step {}: ee y {:.3} z {:.3}, hook y {:.3}", env.t(), p[1], p[2], h[1]));
                 }
             }
@@ -522,8 +528,9 @@ fn a_drawer_close_never_ends_in_the_handles_gap() {
 /// per-condition priors) reach the state the openings pull from — fingers down in the closed
 /// drawer's handle gap — and there push along +y in about half of their steps where
 /// `drawer_open` and `close_top_open_bottom` always pull along −y; each ends its script (neutral)
-/// inside the episode, nearly always (the dithered pull runs up to 40 steps). That look-alike start with both directions after it is
-/// what a prior mixing the two is for (`src/scripted/drawer.rs`).
+/// inside the episode, nearly always (the dithered pull runs up to 40 steps). That look-alike
+/// start with both directions after it is what a prior mixing the two is for
+/// (`src/scripted/drawer.rs`).
 #[test]
 fn the_suboptimal_opening_dithers_where_the_opening_pulls() {
     let mut bad = Vec::new();
@@ -535,9 +542,7 @@ fn the_suboptimal_opening_dithers_where_the_opening_pulls() {
             env.reset(spec.conditions[0], seed).unwrap();
             let mut entered = false;
             run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed), |env, a| {
-                let p = env.sim.robot.ee_pos(&env.sim.data);
-                let h = env.sim.data.site_xpos(hook);
-                if event(env, "bottom_drawer_open_fraction") < 0.05 && (p[1] - h[1]).abs() < 0.015 && p[2] < 0.06 {
+                if event(env, "bottom_drawer_open_fraction") < 0.05 && fingers_in_the_handles_gap(env, hook) {
                     entered = true;
                     pushes += (a[1] > 0.2) as usize;
                     steps += 1;

@@ -76,12 +76,14 @@ fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) -> Vec
     let jx = uniform(rng, -0.02, 0.02);
     let depth = uniform(rng, 0.03, 0.04);
     let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
-    let (dy, oy, until) = match stroke {
-        Stroke::Pull | Stroke::Dithered => (-SLIDE, 0.0, Check::EventAbove("bottom_drawer_open_fraction", PULLED_OPEN)),
-        Stroke::Push => (SLIDE, -IN_FRONT_OF_BAR, Check::EventBelow("bottom_drawer_open_fraction", PUSHED_CLOSED)),
+    let opened = Check::EventAbove("bottom_drawer_open_fraction", PULLED_OPEN);
+    // (dy, oy, until, limit, reverse, pace): pace scales the speed drawn below.
+    let (dy, oy, until, limit, reverse, pace) = match stroke {
+        Stroke::Pull => (-SLIDE, 0.0, opened, 14, 0.0, 1.0),
+        Stroke::Push => (SLIDE, -IN_FRONT_OF_BAR, Check::EventBelow("bottom_drawer_open_fraction", PUSHED_CLOSED), 14, 0.0, 1.0),
+        Stroke::Dithered => (-SLIDE, 0.0, opened, DITHERED_STEPS, 0.5, DITHERED_SPEED),
     };
-    let speed = uniform(rng, 0.5, 0.8);
-    let (limit, reverse, speed) = if stroke == Stroke::Dithered { (DITHERED_STEPS, 0.5, speed * DITHERED_SPEED) } else { (14, 0.0, speed) };
+    let speed = uniform(rng, 0.5, 0.8) * pace;
     let mut goals = vec![
         mv(Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(APPROACH_Z) }, ALONG_X, Grip::Close, APPROACH_WITHIN, 16),
         Goal::Move { to: Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(depth) }, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 10, speed: 0.7 },
@@ -145,22 +147,24 @@ pub fn top_drawer_close(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, 
     (finish(push_top_closed(env, rng), Grip::Open), Check::Event("top_drawer_closed"))
 }
 
-/// From blocked 1: close the top drawer, neutral (= the closed-drawer start), open the bottom one.
-pub fn close_top_open_bottom(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+/// Close the top drawer, neutral (= the closed-drawer start), then open the bottom one with `stroke`.
+fn close_top_then_open(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) -> (Vec<Goal>, Check) {
     let mut goals = push_top_closed(env, rng);
     goals.push(Goal::Neutral { grip: Grip::Open, steps: BETWEEN_STEPS });
-    goals.extend(hook_and_move(env, rng, Stroke::Pull));
+    goals.extend(hook_and_move(env, rng, stroke));
     (finish(goals, Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
+}
+
+/// From blocked 1: close the top drawer, neutral (= the closed-drawer start), open the bottom one.
+pub fn close_top_open_bottom(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+    close_top_then_open(env, rng, Stroke::Pull)
 }
 
 /// The suboptimal close-then-open of the original's blocked-1 prior (roboverse's
 /// `DrawerCloseOpenTransferSuboptimal`: its bottom opening is the suboptimal one): from blocked 1,
 /// close the top drawer, neutral, then the dithered pull of `drawer_open_suboptimal`.
 pub fn close_top_open_bottom_suboptimal(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
-    let mut goals = push_top_closed(env, rng);
-    goals.push(Goal::Neutral { grip: Grip::Open, steps: BETWEEN_STEPS });
-    goals.extend(hook_and_move(env, rng, Stroke::Dithered));
-    (finish(goals, Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
+    close_top_then_open(env, rng, Stroke::Dithered)
 }
 
 /// From blocked 2: grasp the bottle (fingers along x, clear of the handle), lift it over the
