@@ -18,6 +18,7 @@ fn synthetic_meta(episodes: usize, t: usize, dim: usize) -> Metadata {
         episodes,
         transitions: episodes * t,
         policies: vec![PolicyShare { name: "a".into(), weight: 1.0 }, PolicyShare { name: "b".into(), weight: 2.0 }],
+        reversal: None,
         conditions: vec!["object_in_gripper".into(), "object_on_table".into()],
         observation_layout: (0..dim).map(|i| format!("x{i}")).collect(),
         robot_state_layout: (0..9).map(|i| format!("r{i}")).collect(),
@@ -132,6 +133,7 @@ fn random_spec(obs: ObsMode, workers: usize) -> CollectSpec {
         starts: cog::data::Starts::Own,
         episode_len: 25,
         workers,
+        options: Default::default(),
     }
 }
 
@@ -219,6 +221,7 @@ fn the_default_drawer_prior_never_touches_the_object_in_the_drawer() {
         starts: cog::data::Starts::Own,
         episode_len: 80,
         workers: 2,
+        options: Default::default(),
     };
     let r = collect(&spec, &path, false).unwrap();
     assert_eq!(r.episodes, 30);
@@ -248,6 +251,7 @@ fn an_any_start_prior_starts_every_skill_anywhere_and_never_touches_the_target()
         starts,
         episode_len: 80,
         workers: 2,
+        options: Default::default(),
     };
     let mut per_skill = Vec::new();
     for starts in [cog::data::Starts::Own, cog::data::Starts::Any] {
@@ -286,6 +290,7 @@ fn episode_lengths_mark_where_each_script_ended_and_only_idling_follows() {
         starts: cog::data::Starts::Own,
         episode_len: 40,
         workers: 2,
+        options: Default::default(),
     };
     collect(&spec, &path, false).unwrap();
     let d = Dataset::open(&path).unwrap();

@@ -262,6 +262,8 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
         (good.replace("seed = 3", "seed = 3\nend_with_script = \"yes\""), "data.prior.end_with_script", "invalid type"),
         (good.replace("seed = 3", "seed = 3\nstarts = \"anywhere\""), "data.prior.starts", "unknown variant `anywhere`"),
         (good.replace("seed = 4", "seed = 4\nstarts = \"any\""), "data.task.starts", "own condition"),
+        (good.replace("seed = 3", "seed = 3\nreversal = 0.3"), "data.prior.reversal", "only the suboptimal openings read it"),
+        (good.replace("seed = 3", "seed = 3\nreversal = 1.5"), "data.prior.reversal", "not a probability"),
     ];
     for (i, (text, key, what)) in cases.iter().enumerate() {
         let p = dir.path().join(format!("bad{i}.toml"));
@@ -320,6 +322,7 @@ fn the_dataset_sampler_zeroes_prior_rewards_and_pairs_observations() {
         starts: cog::data::Starts::Own,
         episode_len: 40,
         workers: 1,
+        options: Default::default(),
     };
     collect(&spec, &path, false).unwrap();
     let ds = Dataset::open(&path).unwrap();
@@ -384,6 +387,7 @@ fn prior_episodes_train_only_up_to_where_their_scripts_ended() {
         starts: cog::data::Starts::Own,
         episode_len: 40,
         workers: 1,
+        options: Default::default(),
     };
     let (pp, tp) = (dir.path().join("prior.npz"), dir.path().join("task.npz"));
     collect(&spec(DataKind::Prior, "grasp", 1), &pp, false).unwrap();

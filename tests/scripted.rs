@@ -562,6 +562,39 @@ fn the_suboptimal_opening_dithers_where_the_opening_pulls() {
     assert!(bad.is_empty(), "{bad:?}");
 }
 
+/// `Options::reversal` sets the dithered pull's chance of pushing: at 0.2 the suboptimal opening
+/// pushes in fewer of its steps at the handle's gap than at the default ½, and opens the drawer
+/// more often (measured over 200 episodes each: 0.5 → 10 %, 0.35 → 52 %, 0.2 → 76 %).
+#[test]
+fn the_reversal_chance_sets_how_often_the_dithered_pull_pushes() {
+    let spec = scripted::spec("drawer_open_suboptimal").unwrap();
+    let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+    env.set_episode_len(spec.episode_len);
+    let hook = env.sim.model.site("bottom_handle_hook").unwrap();
+    let mut seen = Vec::new();
+    for reversal in [scripted::REVERSAL, 0.2] {
+        let mut policy = scripted::make_with("drawer_open_suboptimal", scripted::Options { reversal }).unwrap();
+        let (mut pushes, mut steps, mut opened) = (0usize, 0usize, 0usize);
+        for seed in 35_000..35_020u64 {
+            env.reset(spec.conditions[0], seed).unwrap();
+            run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed), |env, a| {
+                if event(env, "bottom_drawer_open_fraction") < 0.05 && fingers_in_the_handles_gap(env, hook) {
+                    pushes += (a[1] > 0.2) as usize;
+                    steps += 1;
+                }
+            });
+            opened += policy.succeeded(&env) as usize;
+        }
+        let share = pushes as f64 / steps.max(1) as f64;
+        println!("reversal {reversal}: {share:.2} of {steps} steps in the gap push; {opened}/20 open the drawer");
+        seen.push((share, opened));
+    }
+    let ((share_half, opened_half), (share_low, opened_low)) = (seen[0], seen[1]);
+    assert!(share_low < share_half - 0.1, "reversal 0.2 pushes in {share_low:.2} of the gap's steps, ½ in {share_half:.2}");
+    assert!(opened_low > opened_half + 4, "reversal 0.2 opens {opened_low}/20, ½ opens {opened_half}/20");
+    assert!(scripted::make_with("drawer_open_suboptimal", scripted::Options { reversal: 1.0 }).is_err());
+}
+
 /// The bottle moves (`move_obstruction`, from blocked 2) leave the bottle standing where the
 /// openings from the closed drawer start with it: upright (its centre within 3 mm of its resting
 /// height) in the parked box of the scene (`obstruction_parked_low/high`, within 1 cm), so that

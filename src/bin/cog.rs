@@ -87,6 +87,10 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         workers: Option<usize>,
+        /// The chance that a step of a suboptimal opening's dithered pull is a push
+        /// (drawer_open_suboptimal, close_top_open_bottom_suboptimal; default 0.5, the original's).
+        #[arg(long, value_name = "P")]
+        reversal: Option<f64>,
         #[arg(long, value_name = "FILE.npz")]
         out: PathBuf,
     },
@@ -258,13 +262,18 @@ fn parse_policies(s: &str) -> Result<Vec<PolicyShare>> {
 
 #[allow(clippy::too_many_arguments)]
 fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, seed: u64, policies: Option<String>, starts: Starts,
-           episode_len: Option<usize>, workers: Option<usize>, out: &PathBuf) -> Result<()> {
+           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, out: &PathBuf) -> Result<()> {
     let policies = match policies {
         Some(p) => parse_policies(&p)?,
         None => default_policies(task, kind),
     };
+    let options = cog::scripted::Options { reversal: reversal.unwrap_or(cog::scripted::REVERSAL) };
+    options.validate("--reversal")?;
+    if reversal.is_some() && !policies.iter().any(|p| cog::scripted::reads_reversal(&p.name)) {
+        anyhow::bail!("--reversal: only the suboptimal openings read it, and the mixture has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal to --policies)");
+    }
     let workers = workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-    let spec = CollectSpec { task, kind, obs, transitions, seed, policies, starts, episode_len: episode_len.unwrap_or(task.episode_len()), workers };
+    let spec = CollectSpec { task, kind, obs, transitions, seed, policies, starts, episode_len: episode_len.unwrap_or(task.episode_len()), workers, options };
     let r = cog::data::collect::collect(&spec, out, std::io::IsTerminal::is_terminal(&std::io::stderr()))?;
     println!(
         "wrote {}: {} episodes, {} transitions in {:.1} s ({:.0} transitions/s, {} workers)",
@@ -421,8 +430,8 @@ fn main() -> ExitCode {
             (None, None) => unreachable!("clap requires --scene or --task"),
         },
         Command::Bench(b) => bench(b),
-        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, out } => {
-            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, &out)
+        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, out } => {
+            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, &out)
         }
         Command::QProfile { config, method, seed, skill, output } => (|| {
             let mut loaded = cog::experiment::config::Loaded::from_file(&config)?;

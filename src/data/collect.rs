@@ -28,6 +28,8 @@ pub struct CollectSpec {
     pub starts: Starts,
     pub episode_len: usize,
     pub workers: usize,
+    /// What the scripts may be told beyond their names (the suboptimal openings' reversal chance).
+    pub options: scripted::Options,
 }
 
 /// The paper's data composition (Appendix A.1): pick-place prior = grasp attempts from the table,
@@ -92,11 +94,11 @@ impl Policy for RandomPolicy {
     }
 }
 
-fn make_policy(name: &str) -> Result<Box<dyn Policy>> {
+fn make_policy(name: &str, options: scripted::Options) -> Result<Box<dyn Policy>> {
     if name == "random" {
         Ok(Box::new(RandomPolicy))
     } else {
-        scripted::make(name)
+        scripted::make_with(name, options)
     }
 }
 
@@ -142,7 +144,7 @@ impl Plan {
             if !(p.weight > 0.0 && p.weight.is_finite()) {
                 bail!("policy '{}' has weight {}; weights must be positive", p.name, p.weight);
             }
-            make_policy(&p.name)?;
+            make_policy(&p.name, spec.options)?;
             let own = policy_conditions(spec.task, &p.name)?;
             conditions.push(if spec.starts == Starts::Any { spec.task.conditions().to_vec() } else { own });
             total += p.weight;
@@ -171,7 +173,7 @@ fn run_episode(
     let mut rng = ChaCha8Rng::seed_from_u64(episode_seed(spec.seed, e as u64));
     let (pi, condition) = plan.choose(&mut rng);
     if !policies.contains_key(&pi) {
-        policies.insert(pi, make_policy(&spec.policies[pi].name)?);
+        policies.insert(pi, make_policy(&spec.policies[pi].name, spec.options)?);
     }
     let policy = policies.get_mut(&pi).unwrap();
     let first = env.reset(condition, rng.gen())?;
@@ -232,6 +234,7 @@ pub fn collect(spec: &CollectSpec, out: &Path, show_progress: bool) -> Result<Co
         episodes,
         transitions: episodes * t,
         policies: spec.policies.clone(),
+        reversal: spec.policies.iter().any(|p| scripted::reads_reversal(&p.name)).then_some(spec.options.reversal),
         conditions: spec.task.conditions().iter().map(|s| s.to_string()).collect(),
         observation_layout,
         robot_state_layout: ROBOT_STATE_NAMES.iter().map(|s| s.to_string()).collect(),

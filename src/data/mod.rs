@@ -79,6 +79,9 @@ pub struct Metadata {
     pub episodes: usize,
     pub transitions: usize,
     pub policies: Vec<PolicyShare>,
+    /// `scripted::Options::reversal`, where a policy of the mixture reads it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reversal: Option<f64>,
     pub conditions: Vec<String>,
     /// Names of the `observations` columns (state), or a description of the image layout.
     pub observation_layout: Vec<String>,

@@ -72,6 +72,12 @@ pub struct DatasetConfig {
     /// at neutral is where the task data starts, and there it outnumbers the task's actions),
     /// false for the task data (its hold is the rewarded goal). Why: results/README.md.
     pub end_with_script: Option<bool>,
+    /// The chance that a step of a suboptimal opening's dithered pull is a push (default 0.5,
+    /// as roboverse's `DrawerOpenTransferSuboptimal`); only for mixtures with
+    /// `drawer_open_suboptimal` or `close_top_open_bottom_suboptimal`. Left out of the settings
+    /// and the dataset key when unset, so configs without it keep theirs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reversal: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -336,6 +342,12 @@ impl Loaded {
                             bail!("{key}.policies.{name}: a task-data policy in the prior data");
                         }
                     }
+                }
+            }
+            if let Some(r) = d.reversal {
+                crate::scripted::Options { reversal: r }.validate(&format!("{key}.reversal"))?;
+                if !d.policies.iter().flatten().any(|(name, _)| crate::scripted::reads_reversal(name)) {
+                    bail!("{key}.reversal: only the suboptimal openings read it, and {key}.policies has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal, or remove reversal)");
                 }
             }
         }

@@ -44,7 +44,7 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
     if let Some(p) = &d.path {
         return p.clone();
     }
-    let key = format!(
+    let mut key = format!(
         "{:?}|{:?}|{:?}|{}|{}|{:?}|{:?}|{}|v{}|s{}",
         c.task,
         c.obs,
@@ -57,6 +57,9 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
         crate::data::FORMAT_VERSION,
         crate::scripted::SCRIPTS_VERSION
     );
+    if let Some(r) = d.reversal {
+        key.push_str(&format!("|reversal {r}"));
+    }
     let tag = if kind == DataKind::Prior { "prior" } else { "task" };
     out.join("data").join(format!("{tag}-{:012x}.npz", super::config::fnv1a64(key.as_bytes()) & 0xffff_ffff_ffff))
 }
@@ -81,6 +84,7 @@ fn ensure_dataset(loaded: &Loaded, kind: DataKind, out: &Path, progress: bool) -
             starts: d.starts,
             episode_len: loaded.episode_len(),
             workers: c.data.workers.unwrap_or_else(|| loaded.workers()),
+            options: crate::scripted::Options { reversal: d.reversal.unwrap_or(crate::scripted::REVERSAL) },
         };
         let r = collect(&spec, &path, progress)?;
         eprintln!(

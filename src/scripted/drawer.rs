@@ -4,7 +4,7 @@
 
 use super::motion::{self, gauss, mv, put_down, uniform, vertical, Goal, Grip, Point};
 use super::pick_place::{randomised_grasp, tray_drop};
-use super::{body, numeric, site, Check};
+use super::{body, numeric, site, Check, Options};
 use crate::env::Environment;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -41,15 +41,15 @@ const IN_FRONT_OF_BAR: f64 = 0.045;
 const PUSHED_CLOSED: f32 = 0.005;
 
 /// Which way a hooked stroke goes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum Stroke {
     /// Opening: from the gap behind the bar, along −y to the open end stop.
     Pull,
     /// Closing: from in front of the bar, along +y to the closed stop.
     Push,
     /// The suboptimal opening's pull: as `Pull`, but each step's command along y is reversed
-    /// with probability ½, for up to `DITHERED_STEPS` steps.
-    Dithered,
+    /// with probability `Options::reversal` (½ unless set), for up to `DITHERED_STEPS` steps.
+    Dithered { reversal: f64 },
 }
 
 /// Most steps of the dithered pull: its net travel is a random walk that the closed stop
@@ -81,7 +81,7 @@ fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) -> Vec
     let (dy, oy, until, limit, reverse, pace) = match stroke {
         Stroke::Pull => (-SLIDE, 0.0, opened, 14, 0.0, 1.0),
         Stroke::Push => (SLIDE, -IN_FRONT_OF_BAR, Check::EventBelow("bottom_drawer_open_fraction", PUSHED_CLOSED), 14, 0.0, 1.0),
-        Stroke::Dithered => (-SLIDE, 0.0, opened, DITHERED_STEPS, 0.5, DITHERED_SPEED),
+        Stroke::Dithered { reversal } => (-SLIDE, 0.0, opened, DITHERED_STEPS, reversal, DITHERED_SPEED),
     };
     let speed = uniform(rng, 0.5, 0.8) * pace;
     let mut goals = vec![
@@ -121,29 +121,29 @@ fn finish(mut goals: Vec<Goal>, grip: Grip) -> Vec<Goal> {
 }
 
 /// Algorithm 3, opening: from the closed drawer, hook, pull along −y, release, neutral.
-pub fn drawer_open(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn drawer_open(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     (finish(hook_and_move(env, rng, Stroke::Pull), Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
 }
 
 /// The suboptimal opening of the original's per-condition priors (roboverse's
 /// `DrawerOpenTransferSuboptimal`, read there, not copied): from the closed drawer, the opening's
 /// approach and hook, then a pull at half the pulls' speed whose direction each step is a coin
-/// flip (pull or push), until the drawer is open or `DITHERED_STEPS` have passed; straight up,
+/// flip (pull or push; a push with probability `Options::reversal`, ½ as the original's), until the drawer is open or `DITHERED_STEPS` have passed; straight up,
 /// neutral. Mixed with `drawer_open`, a prior of this one condition has partial success, as the
 /// paper's 40–50 %, and at the hooked handle holds both directions: behaviour cloning imitates
 /// their mixture, Q-learning can tell the pull that leads on to the task's start from the push.
 /// Not in the paper's mixture (`default_policies`).
-pub fn drawer_open_suboptimal(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
-    (finish(hook_and_move(env, rng, Stroke::Dithered), Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
+pub fn drawer_open_suboptimal(env: &Environment, rng: &mut ChaCha8Rng, opts: &Options) -> (Vec<Goal>, Check) {
+    (finish(hook_and_move(env, rng, Stroke::Dithered { reversal: opts.reversal }), Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
 }
 
 /// Algorithm 3, closing: from the open drawer, hook, push along +y, release, neutral.
-pub fn drawer_close(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn drawer_close(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     (finish(hook_and_move(env, rng, Stroke::Push), Grip::Open), Check::EventBelow("bottom_drawer_open_fraction", 0.05))
 }
 
 /// From blocked 1: push the top drawer closed, neutral.
-pub fn top_drawer_close(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn top_drawer_close(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     (finish(push_top_closed(env, rng), Grip::Open), Check::Event("top_drawer_closed"))
 }
 
@@ -156,20 +156,20 @@ fn close_top_then_open(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) 
 }
 
 /// From blocked 1: close the top drawer, neutral (= the closed-drawer start), open the bottom one.
-pub fn close_top_open_bottom(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn close_top_open_bottom(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     close_top_then_open(env, rng, Stroke::Pull)
 }
 
 /// The suboptimal close-then-open of the original's blocked-1 prior (roboverse's
 /// `DrawerCloseOpenTransferSuboptimal`: its bottom opening is the suboptimal one): from blocked 1,
 /// close the top drawer, neutral, then the dithered pull of `drawer_open_suboptimal`.
-pub fn close_top_open_bottom_suboptimal(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
-    close_top_then_open(env, rng, Stroke::Dithered)
+pub fn close_top_open_bottom_suboptimal(env: &Environment, rng: &mut ChaCha8Rng, opts: &Options) -> (Vec<Goal>, Check) {
+    close_top_then_open(env, rng, Stroke::Dithered { reversal: opts.reversal })
 }
 
 /// From blocked 2: grasp the bottle (fingers along x, clear of the handle), lift it over the
 /// distractors, set it down in the parked box (where it stands in the other conditions), neutral.
-pub fn move_obstruction(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn move_obstruction(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     let bottle = body(env, "obstruction");
     let lo: [f64; 2] = numeric(env, "obstruction_parked_low");
     let hi: [f64; 2] = numeric(env, "obstruction_parked_high");
@@ -197,14 +197,14 @@ fn distractor_grasp(env: &Environment, rng: &mut ChaCha8Rng) -> (usize, motion::
 }
 
 /// Grasp one of the distractors, lift it, return to neutral holding it.
-pub fn grasp_distractor(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn grasp_distractor(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     let (b, g, half) = distractor_grasp(env, rng);
     (finish(motion::grasp(&g), Grip::Close), Check::Held { body: b, z: half + 0.05 })
 }
 
 /// Grasp a distractor and put it in the tray (half the time) or elsewhere on the table off the
 /// bottom drawer's path and clear of the bottle and the tray; neutral.
-pub fn pick_place_distractor(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn pick_place_distractor(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     let (b, g, half) = distractor_grasp(env, rng);
     let mut goals = motion::grasp(&g);
     let check = if rng.gen_bool(0.5) {
@@ -231,7 +231,7 @@ pub fn pick_place_distractor(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Go
 
 /// Unhelpful behaviour: put a distractor down in front of the closed bottom drawer (in its
 /// path, blocking it); neutral. Success: the distractor rests in the drawer's path.
-pub fn unhelpful(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn unhelpful(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     let (b, g, half) = distractor_grasp(env, rng);
     let mut goals = motion::grasp(&g);
     // In front of the handle (y 0.105) and clear of an open top drawer's floor (y > 0.05).
@@ -243,7 +243,7 @@ pub fn unhelpful(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) 
 
 /// The task data: from the open drawer, grasp the target (fingers along x, between the drawer's
 /// side walls), lift it out, return to neutral holding it. Success: the task's `target_taken`.
-pub fn take_target(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn take_target(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     let target = body(env, "target_object");
     let yaw = ALONG_X + motion::body_yaw(env, target, FRAC_PI_2);
     let g = randomised_grasp(rng, target, yaw, 0.03, 0.16);

@@ -137,9 +137,49 @@ pub fn spec(name: &str) -> Result<PolicySpec> {
     })
 }
 
-/// Builds a policy by name; an unknown name is an error listing the valid ones.
+/// What a collection may set about the scripts beyond which of them run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// The chance that a step of a suboptimal opening's dithered pull is a push
+    /// (`drawer_open_suboptimal`, `close_top_open_bottom_suboptimal`); no other script reads it.
+    pub reversal: f64,
+}
+
+/// roboverse's `DrawerOpenTransferSuboptimal` pushes instead of pulling with probability ½ (read
+/// there, see `drawer::drawer_open_suboptimal`).
+pub const REVERSAL: f64 = 0.5;
+
+impl Default for Options {
+    fn default() -> Self {
+        Options { reversal: REVERSAL }
+    }
+}
+
+impl Options {
+    /// Checks the values, naming the field as `field` (e.g. "data.prior.reversal").
+    pub fn validate(&self, field: &str) -> Result<()> {
+        if !(0.0..1.0).contains(&self.reversal) {
+            anyhow::bail!("{field}: {} is not a probability in [0, 1) (1 would never pull)", self.reversal);
+        }
+        Ok(())
+    }
+}
+
+/// Whether policy `name` reads `Options::reversal`.
+pub fn reads_reversal(name: &str) -> bool {
+    matches!(name, "drawer_open_suboptimal" | "close_top_open_bottom_suboptimal")
+}
+
+/// Builds a policy by name with the default options; an unknown name is an error listing the
+/// valid ones.
 pub fn make(name: &str) -> Result<Box<dyn Policy>> {
+    make_with(name, Options::default())
+}
+
+/// Builds a policy by name with `options`.
+pub fn make_with(name: &str, options: Options) -> Result<Box<dyn Policy>> {
     spec(name)?;
+    options.validate("options.reversal")?;
     let (name, build): (&'static str, Build) = match name {
         "grasp" => ("grasp", pick_place::grasp),
         "pick_place" => ("pick_place", pick_place::pick_place),
@@ -157,7 +197,7 @@ pub fn make(name: &str) -> Result<Box<dyn Policy>> {
         "take_target" => ("take_target", drawer::take_target),
         _ => unreachable!("spec() accepted '{name}' but make() does not build it"),
     };
-    Ok(Box::new(Scripted { name, build, plan: None, check: Check::Never }))
+    Ok(Box::new(Scripted { name, build, options, plan: None, check: Check::Never }))
 }
 
 /// How a policy judges its own success at the end of the episode.
@@ -204,12 +244,13 @@ impl Check {
 }
 
 /// Draws one episode's plan and success check from the freshly reset environment.
-pub type Build = fn(&Environment, &mut ChaCha8Rng) -> (Vec<Goal>, Check);
+pub type Build = fn(&Environment, &mut ChaCha8Rng, &Options) -> (Vec<Goal>, Check);
 
 /// A policy made of a plan builder: all scripted policies are one of these.
 pub struct Scripted {
     name: &'static str,
     build: Build,
+    options: Options,
     plan: Option<Plan>,
     check: Check,
 }
@@ -227,7 +268,7 @@ impl Policy for Scripted {
     }
 
     fn reset(&mut self, env: &Environment, rng: &mut ChaCha8Rng) {
-        let (goals, check) = (self.build)(env, rng);
+        let (goals, check) = (self.build)(env, rng, &self.options);
         self.plan = Some(Plan::new(env, goals));
         self.check = check;
     }

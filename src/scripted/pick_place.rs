@@ -1,7 +1,7 @@
 //! Pick-place scene: `grasp` (Algorithm 1), `pick_place` (Algorithm 2) and `place` (the task data).
 
 use super::motion::{self, gauss, put_down, uniform, GraspParams, Goal, Grip};
-use super::{body, numeric, site, Check};
+use super::{body, numeric, site, Check, Options};
 use crate::env::Environment;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -36,7 +36,7 @@ fn object_grasp(env: &Environment, rng: &mut ChaCha8Rng) -> (usize, GraspParams)
 
 /// Grasp the object on the table, lift it, and return to neutral holding it (= the
 /// `object_in_gripper` start of the task data). Success: held and lifted at the end.
-pub fn grasp(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn grasp(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     let (object, g) = object_grasp(env, rng);
     let mut goals = motion::grasp(&g);
     goals.push(Goal::Neutral { grip: Grip::Close, steps: super::motion::NEUTRAL_RETURN_STEPS });
@@ -62,7 +62,7 @@ fn tray_check(env: &Environment, object: usize) -> Check {
 /// Algorithm 2: grasp (as `grasp`), then carry to a drop point, in the tray half of the time and
 /// elsewhere on the table (outside the tray) otherwise, open, and return to neutral.
 /// Success: the object ends where it was dropped (in the tray, or within 5 cm of the table point).
-pub fn pick_place(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn pick_place(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     let (object, g) = object_grasp(env, rng);
     let mut goals = motion::grasp(&g);
     let check = if rng.gen_bool(0.5) {
@@ -89,7 +89,7 @@ pub fn pick_place(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check)
 
 /// The task data: from `object_in_gripper`, carry to the tray, open, return to neutral.
 /// Success: the object in the tray (the task's reward).
-pub fn place(env: &Environment, rng: &mut ChaCha8Rng) -> (Vec<Goal>, Check) {
+pub fn place(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     let object = body(env, "object");
     let yaw = motion::body_yaw(env, object, std::f64::consts::FRAC_PI_2);
     let (_, mut goals) = tray_drop(env, rng, yaw);
