@@ -3,7 +3,9 @@
 handle's gap (y 0.11-0.14, z below 6 cm: where an opening hooks the bar and starts its pull):
 the number of training transitions there (each episode up to its script's end) per prior skill,
 their mean y and z actions, and how many are near-still (translation command shorter than 0.3).
-A unimodal policy fitted to them commands about their average there.
+A unimodal policy fitted to them commands about their average there. Then, per skill, the same
+transitions split by whether their episode met the skill's goal (`episode_success`, what BC
+oracle's filter keeps), with the share that pull (y action below -0.2) and push (above 0.2).
 
     PYTHONPATH=.deps/numpy python3 scripts/gap_actions.py runs/drawer_state_v9_gamma99_alpha5/data/prior-*.npz
 """
@@ -28,3 +30,10 @@ for i, n in enumerate(names):
     if k.sum():
         still = (np.linalg.norm(a[k, 0:3], axis=1) < 0.3).sum()
         print(f"  {n}: {k.sum()}, mean action y {a[k,1].mean():+.2f}, z {a[k,2].mean():+.2f}, near-still {still}")
+print("by the episode's outcome (BC oracle keeps the successful ones):")
+ok = prior["episode_success"][ep].astype(bool)
+for i, n in enumerate(names):
+    for label, out in [("successful", ok), ("failed", ~ok)]:
+        k = sel & (pol == i) & out
+        if k.sum():
+            print(f"  {n}, {label}: {k.sum()} in {len(np.unique(ep[k]))} episodes, pull {(a[k,1] < -0.2).mean():.0%}, push {(a[k,1] > 0.2).mean():.0%}")
