@@ -128,8 +128,8 @@ pub fn drawer_open(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec
 /// The suboptimal opening of the original's per-condition priors (roboverse's
 /// `DrawerOpenTransferSuboptimal`, read there, not copied): from the closed drawer, the opening's
 /// approach and hook, then a pull at half the pulls' speed whose direction each step is a coin
-/// flip (pull or push; a push with probability `Options::reversal`, ½ as the original's), until the drawer is open or `DITHERED_STEPS` have passed; straight up,
-/// neutral. Mixed with `drawer_open`, a prior of this one condition has partial success, as the
+/// flip (a push with probability `Options::reversal`, ½ as the original's), until the drawer is
+/// open or `DITHERED_STEPS` have passed; straight up, neutral. Mixed with `drawer_open`, a prior of this one condition has partial success, as the
 /// paper's 40–50 %, and at the hooked handle holds both directions: behaviour cloning imitates
 /// their mixture, Q-learning can tell the pull that leads on to the task's start from the push.
 /// Not in the paper's mixture (`default_policies`).
