@@ -5,7 +5,10 @@ the number of training transitions there (each episode up to its script's end) p
 their mean y and z actions, and how many are near-still (translation command shorter than 0.3).
 A unimodal policy fitted to them commands about their average there. Then, per skill, the same
 transitions split by whether their episode met the skill's goal (`episode_success`, what BC
-oracle's filter keeps), with the share that pull (y action below -0.2) and push (above 0.2).
+oracle's filter keeps), with their mean y action and the share that pull (y below -0.2) and push (above 0.2). Last, the
+same for the hooked stroke on its way (ee below 6 cm, bottom drawer opened 0.02-0.95), by how
+far open the drawer is: what a policy fitted to the successful or to all episodes commands while
+it drags the drawer.
 
     PYTHONPATH=.deps/numpy python3 scripts/gap_actions.py runs/drawer_state_v9_gamma99_alpha5/data/prior-*.npz
 """
@@ -36,4 +39,11 @@ for i, n in enumerate(names):
     for label, out in [("successful", ok), ("failed", ~ok)]:
         k = sel & (pol == i) & out
         if k.sum():
-            print(f"  {n}, {label}: {k.sum()} in {len(np.unique(ep[k]))} episodes, pull {(a[k,1] < -0.2).mean():.0%}, push {(a[k,1] > 0.2).mean():.0%}")
+            print(f"  {n}, {label}: {k.sum()} in {len(np.unique(ep[k]))} episodes, mean action y {a[k,1].mean():+.2f}, pull {(a[k,1] < -0.2).mean():.0%}, push {(a[k,1] > 0.2).mean():.0%}")
+print("while the bottom drawer opens (ee z < 0.06), all skills, by the episode's outcome:")
+for lo, hi in [(0.02, 0.3), (0.3, 0.6), (0.6, 0.95)]:
+    k0 = (o[:, bottom] >= lo) & (o[:, bottom] < hi) & (o[:, 2] < 0.06)
+    for label, out in [("successful", ok), ("failed", ~ok)]:
+        k = k0 & out
+        if k.sum():
+            print(f"  opened {lo:.2f}-{hi:.2f}, {label}: {k.sum()}, mean action y {a[k,1].mean():+.2f}, pull {(a[k,1] < -0.2).mean():.0%}, push {(a[k,1] > 0.2).mean():.0%}")
