@@ -8,8 +8,12 @@ cleared → opened → target grasped → solved), it says which link fails.
     python3 scripts/chain_outcomes.py DIR
 
 A stall is reported for the episodes that grasped the bottle and never cleared it, with the mean
-end-effector speed over their last 20 steps (m per step). Reads DIR/episodes.csv and
-DIR/episode_*/steps.csv (standard library only).
+end-effector speed over their last 20 steps (m per step). Last, the episodes not solved at the end,
+grouped by the last milestone they reached: over their last 20 steps the mean end-effector speed
+and the mean length of the translation command (a0-a2), and at the end the end-effector's height
+and the gripper's state: a policy pressing against something commands a long translation and does
+not move; one parked at rest commands nothing. Reads DIR/episodes.csv and DIR/episode_*/steps.csv
+(standard library only).
 """
 import csv
 import sys
@@ -30,12 +34,17 @@ def first(rows, column):
     return next((int(r["t"]) for r in rows if float(r[column]) > 0.5), None)
 
 
+def ee_step(a, b):
+    return sum((float(b[f"s_ee_{k}"]) - float(a[f"s_ee_{k}"])) ** 2 for k in "xyz") ** 0.5
+
+
 def main(root):
     root = Path(root)
     episodes = list(csv.DictReader(open(root / "episodes.csv")))
     print("episode  condition          " + "  ".join(f"{m:>14}" for m, _ in MILESTONES) + "  solved_at_end")
     last_reached = Counter()
     stalls = []
+    unsolved = {}
     for ep in episodes:
         rows = list(csv.DictReader(open(root / f"episode_{int(ep['episode']):03d}" / "steps.csv")))
         steps = {m: first(rows, c) for m, c in MILESTONES}
@@ -45,8 +54,14 @@ def main(root):
         last_reached[reached[-1] if reached else "none"] += 1
         if steps["bottle_grasped"] is not None and steps["bottle_cleared"] is None:
             tail = rows[-21:]
-            d = [sum((float(b[f"s_ee_{k}"]) - float(a[f"s_ee_{k}"])) ** 2 for k in "xyz") ** 0.5 for a, b in zip(tail, tail[1:])]
+            d = [ee_step(a, b) for a, b in zip(tail, tail[1:])]
             stalls.append((sum(d) / max(len(d), 1), float(rows[-1]["s_gripper_open"])))
+        if float(rows[-1]["success"]) < 0.5:
+            tail = rows[-21:]
+            speed = sum(ee_step(a, b) for a, b in zip(tail, tail[1:])) / max(len(tail) - 1, 1)
+            command = sum(sum(float(r[f"a{i}"]) ** 2 for i in range(3)) ** 0.5 for r in tail[1:]) / max(len(tail) - 1, 1)
+            group = reached[-1] if reached else "none"
+            unsolved.setdefault(group, []).append((speed, command, float(rows[-1]["s_ee_z"]), float(rows[-1]["s_gripper_open"])))
         cells = "  ".join(f"{str(steps[m]) if steps[m] is not None else '-':>14}" for m, _ in MILESTONES)
         print(f"{ep['episode']:>7}  {ep['condition']:<17}  {cells}  {ep['success_at_end']:>13}")
     print("\nlast milestone reached (after step 1): " + ", ".join(f"{m} {n}" for m, n in last_reached.most_common()))
@@ -54,6 +69,13 @@ def main(root):
         speed = sum(s for s, _ in stalls) / len(stalls)
         closed = sum(1 for _, g in stalls if g < 0.5)
         print(f"grasped the bottle, never cleared it: {len(stalls)} episodes; end-effector speed over their last 20 steps {speed:.4f} m/step; gripper still closed at the end in {closed}")
+    if unsolved:
+        print("\nnot solved at the end, by last milestone: episodes, over the last 20 steps mean end-effector speed (m/step) and command length |a0..a2|, at the end mean end-effector height (m) and gripper open")
+        for group, eps in sorted(unsolved.items(), key=lambda kv: -len(kv[1])):
+            n = len(eps)
+            mean = lambda i: sum(e[i] for e in eps) / n
+            opened = sum(1 for e in eps if e[3] > 0.5)
+            print(f"  {group:<15} {n:>4}  speed {mean(0):.4f}  command {mean(1):.2f}  height {mean(2):.3f}  gripper open in {opened}")
 
 
 if __name__ == "__main__":
