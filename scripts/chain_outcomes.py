@@ -34,8 +34,11 @@ def first(rows, column):
     return next((int(r["t"]) for r in rows if float(r[column]) > 0.5), None)
 
 
-def ee_step(a, b):
-    return sum((float(b[f"s_ee_{k}"]) - float(a[f"s_ee_{k}"])) ** 2 for k in "xyz") ** 0.5
+def tail_speed(rows):
+    """Mean end-effector speed over the episode's last 20 steps (m per step)."""
+    tail = rows[-21:]
+    d = [sum((float(b[f"s_ee_{k}"]) - float(a[f"s_ee_{k}"])) ** 2 for k in "xyz") ** 0.5 for a, b in zip(tail, tail[1:])]
+    return sum(d) / max(len(d), 1)
 
 
 def main(root):
@@ -53,15 +56,12 @@ def main(root):
         reached = [m for m, _ in MILESTONES if steps[m] is not None and steps[m] > 1]
         last_reached[reached[-1] if reached else "none"] += 1
         if steps["bottle_grasped"] is not None and steps["bottle_cleared"] is None:
-            tail = rows[-21:]
-            d = [ee_step(a, b) for a, b in zip(tail, tail[1:])]
-            stalls.append((sum(d) / max(len(d), 1), float(rows[-1]["s_gripper_open"])))
+            stalls.append((tail_speed(rows), float(rows[-1]["s_gripper_open"])))
         if float(rows[-1]["success"]) < 0.5:
-            tail = rows[-21:]
-            speed = sum(ee_step(a, b) for a, b in zip(tail, tail[1:])) / max(len(tail) - 1, 1)
-            command = sum(sum(float(r[f"a{i}"]) ** 2 for i in range(3)) ** 0.5 for r in tail[1:]) / max(len(tail) - 1, 1)
+            tail = rows[-21:][1:]  # the steps tail_speed measures
+            command = sum(sum(float(r[f"a{i}"]) ** 2 for i in range(3)) ** 0.5 for r in tail) / max(len(tail), 1)
             group = reached[-1] if reached else "none"
-            unsolved.setdefault(group, []).append((speed, command, float(rows[-1]["s_ee_z"]), float(rows[-1]["s_gripper_open"])))
+            unsolved.setdefault(group, []).append((tail_speed(rows), command, float(rows[-1]["s_ee_z"]), float(rows[-1]["s_gripper_open"])))
         cells = "  ".join(f"{str(steps[m]) if steps[m] is not None else '-':>14}" for m, _ in MILESTONES)
         print(f"{ep['episode']:>7}  {ep['condition']:<17}  {cells}  {ep['success_at_end']:>13}")
     print("\nlast milestone reached (after step 1): " + ", ".join(f"{m} {n}" for m, n in last_reached.most_common()))

@@ -26,13 +26,20 @@ wanted = sys.argv[3:] or ["drawer_open", "close_top_open_bottom"]
 sd = input_sd(prior, task)
 starts = task["observations"][task["obs_index"][task["episode_starts"]]]
 ok = prior["episode_success"].astype(bool)
-for name in wanted:
+
+
+def successful_ends(name):
+    """The last states of the policy's successful episodes (each episode's last transition's next state)."""
     sel = ok & (prior["episode_policy"] == names.index(name))
     last = (prior["episode_starts"] + prior["episode_lengths"] - 1)[sel]
-    ends = prior["observations"][prior["next_obs_index"][last]]
+    return prior["observations"][prior["next_obs_index"][last]]
+
+
+for name in wanted:
+    ends = successful_ends(name)
     d = (ends.mean(0) - starts.mean(0)) / sd
     k = int(np.abs(d).argmax())
-    print(f"{name}: {sel.sum()} successful episodes; mean end - mean task start, largest {d[k]:+.3f} sd at dimension {k}")
+    print(f"{name}: {len(ends)} successful episodes; mean end - mean task start, largest {d[k]:+.3f} sd at dimension {k}")
     print("  " + " ".join(f"{v:+.3f}" for v in d))
 
 ee, quat_xz = starts[:, 0:3].mean(0), [4, 6]
@@ -47,6 +54,5 @@ TARGET_Y = 12  # 9 robot numbers, then the drawer task's state_names (src/env/dr
 lo, hi = starts[:, TARGET_Y].min(), starts[:, TARGET_Y].max()
 print(f"target y at the task data's starts: mean {starts[:, TARGET_Y].mean():.4f}, range {lo:.4f}-{hi:.4f} m")
 for name in wanted:
-    sel = ok & (prior["episode_policy"] == names.index(name))
-    y = prior["observations"][prior["next_obs_index"][(prior["episode_starts"] + prior["episode_lengths"] - 1)[sel]]][:, TARGET_Y]
+    y = successful_ends(name)[:, TARGET_Y]
     print(f"  {name}'s successful ends: mean {y.mean():.4f}, sd {y.std():.4f}; below the range {np.mean(y < lo):.0%}, above {np.mean(y > hi):.0%}")

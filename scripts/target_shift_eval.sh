@@ -19,7 +19,7 @@ trap 'rm -rf "$tmp"' EXIT
 for y in ${YS:-0.055 0.051 0.047 0.043}; do
     d="$tmp/y$y"
     cp -r "$root/mjcf" "$d"
-    sed -i "s|data=\"0 0.055 0.0275\"|data=\"0 $y 0.0275\"|" "$d/drawer.xml"
+    sed -i "s|$line|${line/0.055/$y}|" "$d/drawer.xml"
     for cell in "$@"; do
         [ -f "$run/cells/$cell/policy.pt" ] || { echo "$run/cells/$cell/policy.pt: no such policy (is the cell finished?)" >&2; exit 1; }
         out=$(COG_MJCF_DIR="$d" "$cog" eval --checkpoint "$run/cells/$cell/policy.pt" --task drawer --condition open_drawer 2>&1 | tail -1)
