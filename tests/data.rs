@@ -19,6 +19,7 @@ fn synthetic_meta(episodes: usize, t: usize, dim: usize) -> Metadata {
         transitions: episodes * t,
         policies: vec![PolicyShare { name: "a".into(), weight: 1.0 }, PolicyShare { name: "b".into(), weight: 2.0 }],
         reversal: None,
+        target_jitter: None,
         conditions: vec!["object_in_gripper".into(), "object_on_table".into()],
         observation_layout: (0..dim).map(|i| format!("x{i}")).collect(),
         robot_state_layout: (0..9).map(|i| format!("r{i}")).collect(),
@@ -134,6 +135,7 @@ fn random_spec(obs: ObsMode, workers: usize) -> CollectSpec {
         episode_len: 25,
         workers,
         options: Default::default(),
+        target_jitter: None,
     }
 }
 
@@ -222,6 +224,7 @@ fn the_default_drawer_prior_never_touches_the_object_in_the_drawer() {
         episode_len: 80,
         workers: 2,
         options: Default::default(),
+        target_jitter: None,
     };
     let r = collect(&spec, &path, false).unwrap();
     assert_eq!(r.episodes, 30);
@@ -252,6 +255,7 @@ fn an_any_start_prior_starts_every_skill_anywhere_and_never_touches_the_target()
         episode_len: 80,
         workers: 2,
         options: Default::default(),
+        target_jitter: None,
     };
     let mut per_skill = Vec::new();
     for starts in [cog::data::Starts::Own, cog::data::Starts::Any] {
@@ -291,6 +295,7 @@ fn episode_lengths_mark_where_each_script_ended_and_only_idling_follows() {
         episode_len: 40,
         workers: 2,
         options: Default::default(),
+        target_jitter: None,
     };
     collect(&spec, &path, false).unwrap();
     let d = Dataset::open(&path).unwrap();
@@ -351,4 +356,38 @@ fn rollouts_write_frames_a_contact_sheet_a_gif_and_a_csv() {
     }
     let summary = std::fs::read_to_string(dir.path().join("episodes.csv")).unwrap();
     assert_eq!(summary.lines().count(), 3);
+}
+
+/// A drawer task dataset with `target_jitter` places its targets over the wider box, records the
+/// half-widths in its metadata, and its scripted take-out still succeeds from there.
+#[test]
+fn a_widened_target_jitter_reaches_the_task_data_and_its_metadata() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = |jitter| CollectSpec {
+        task: TaskKind::Drawer,
+        kind: DataKind::Task,
+        obs: ObsMode::State,
+        transitions: 16 * 80,
+        seed: 4,
+        policies: cog::data::collect::default_policies(TaskKind::Drawer, DataKind::Task),
+        starts: cog::data::Starts::Own,
+        episode_len: 80,
+        workers: 2,
+        options: Default::default(),
+        target_jitter: jitter,
+    };
+    let mut spreads = Vec::new();
+    for (name, jitter) in [("default", None), ("wide", Some([0.01, 0.02]))] {
+        let path = dir.path().join(format!("{name}.npz"));
+        let r = collect(&spec(jitter), &path, false).unwrap();
+        let d = Dataset::open(&path).unwrap();
+        assert_eq!(d.meta.target_jitter, jitter);
+        let y = d.meta.observation_layout.iter().position(|n| n == "target_y").unwrap();
+        let starts: Vec<f32> = (0..d.meta.episodes).map(|e| d.state(e * (d.meta.episode_len + 1))[y]).collect();
+        let spread = starts.iter().cloned().fold(f32::MIN, f32::max) - starts.iter().cloned().fold(f32::MAX, f32::min);
+        println!("{name}: target y spread {spread:.4} m, {}/{} taken out", r.policies[0].successes, r.policies[0].episodes);
+        assert!(r.policies[0].successes >= 12, "{name}: the scripted take-out succeeds in {}/16", r.policies[0].successes);
+        spreads.push(spread);
+    }
+    assert!(spreads[0] <= 0.0121 && spreads[1] > 0.02, "target y spreads {spreads:?}");
 }

@@ -265,6 +265,45 @@ fn same_seed_same_episode_bit_for_bit() {
     assert_ne!(px[0].image, px[15].image, "the image follows the arm");
 }
 
+/// The drawer's target starts within `TARGET_JITTER` of its place in the drawer, and within a
+/// wider box once `set_target_jitter` widens it (the task data's `target_jitter`); the same seed
+/// draws the same offsets scaled; pick-place and out-of-drawer half-widths are refused.
+#[test]
+fn the_target_jitter_sets_how_far_the_target_starts_from_its_place() {
+    use cog::env::drawer::TARGET_JITTER;
+    let offsets = |jitter: Option<[f64; 2]>| {
+        let mut env = Environment::new(TaskKind::Drawer, ObsMode::State).unwrap();
+        if let Some(j) = jitter {
+            env.set_target_jitter(j).unwrap();
+        }
+        (0..60u64)
+            .map(|seed| {
+                env.reset("open_drawer", seed).unwrap();
+                let (t, d) = (body(&env, "target_object"), body(&env, "bottom_drawer"));
+                [t[0] - d[0], t[1] - d[1]]
+            })
+            .collect::<Vec<_>>()
+    };
+    let spread = |o: &[[f64; 2]], i: usize| o.iter().map(|p| p[i]).fold(f64::MIN, f64::max) - o.iter().map(|p| p[i]).fold(f64::MAX, f64::min);
+    let default = offsets(None);
+    assert_eq!(default, offsets(Some(TARGET_JITTER)), "the default half-widths are TARGET_JITTER");
+    let wide = offsets(Some([TARGET_JITTER[0], 0.02]));
+    let (sd, sw) = (spread(&default, 1), spread(&wide, 1));
+    assert!(sd <= 2.0 * TARGET_JITTER[1] + 1e-9 && sd > TARGET_JITTER[1], "default y spread {sd}");
+    assert!(sw > 0.03 && sw <= 0.04 + 1e-9, "widened y spread {sw}");
+    for (d, w) in default.iter().zip(&wide) {
+        assert!((d[0] - w[0]).abs() < 1e-9, "x is drawn as before");
+    }
+    let mut env = Environment::new(TaskKind::Drawer, ObsMode::State).unwrap();
+    let err = env.set_target_jitter([0.01, 0.05]).unwrap_err().to_string();
+    assert!(err.contains("y half-width 0.05"), "{err}");
+    let err = env.set_target_jitter([f64::NAN, 0.0]).unwrap_err().to_string();
+    assert!(err.contains("x half-width"), "{err}");
+    let mut pp = Environment::new(TaskKind::PickPlace, ObsMode::State).unwrap();
+    let err = pp.set_target_jitter([0.01, 0.01]).unwrap_err().to_string();
+    assert!(err.contains("only drawer"), "{err}");
+}
+
 /// One "neutral" step lasts `NEUTRAL_PERIODS` control periods, as the original's did: from the
 /// kind of pose version 10's drawer skills ended in (4 cm up, moved aside, the wrist turned 90°), one press
 /// takes the arm more than half the way back (measured: 1.75 rad of joint error to 0.67) and

@@ -264,6 +264,13 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
         (good.replace("seed = 4", "seed = 4\nstarts = \"any\""), "data.task.starts", "own condition"),
         (good.replace("seed = 3", "seed = 3\nreversal = 0.3"), "data.prior.reversal", "only the suboptimal openings read it"),
         (good.replace("seed = 3", "seed = 3\nreversal = 1.5"), "data.prior.reversal", "not a probability"),
+        (good.replace("seed = 4", "seed = 4\ntarget_jitter = [0.01, 0.02]"), "data.task.target_jitter", "only the drawer task"),
+        (
+            good.replace("task = \"pick_place\"", "task = \"drawer\"").replace("seed = 4", "seed = 4\ntarget_jitter = [0.01, 0.05]"),
+            "data.task.target_jitter",
+            "y half-width 0.05 m is outside",
+        ),
+        (good.replace("seed = 4", "seed = 4\ntarget_jitter = [0.01]"), "data.task.target_jitter", "invalid length"),
     ];
     for (i, (text, key, what)) in cases.iter().enumerate() {
         let p = dir.path().join(format!("bad{i}.toml"));
@@ -323,6 +330,7 @@ fn the_dataset_sampler_zeroes_prior_rewards_and_pairs_observations() {
         episode_len: 40,
         workers: 1,
         options: Default::default(),
+        target_jitter: None,
     };
     collect(&spec, &path, false).unwrap();
     let ds = Dataset::open(&path).unwrap();
@@ -388,6 +396,7 @@ fn prior_episodes_train_only_up_to_where_their_scripts_ended() {
         episode_len: 40,
         workers: 1,
         options: Default::default(),
+        target_jitter: None,
     };
     let (pp, tp) = (dir.path().join("prior.npz"), dir.path().join("task.npz"));
     collect(&spec(DataKind::Prior, "grasp", 1), &pp, false).unwrap();

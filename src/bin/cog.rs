@@ -91,6 +91,10 @@ enum Command {
         /// (drawer_open_suboptimal, close_top_open_bottom_suboptimal; default 0.5, the original's).
         #[arg(long, value_name = "P")]
         reversal: Option<f64>,
+        /// Half-widths in metres, x and y, of the target's random placement in the bottom drawer
+        /// (drawer only; default 0.01,0.006). Evaluation always uses the default.
+        #[arg(long, value_name = "X,Y", value_parser = parse_jitter)]
+        target_jitter: Option<[f64; 2]>,
         #[arg(long, value_name = "FILE.npz")]
         out: PathBuf,
     },
@@ -246,6 +250,13 @@ impl From<Quality> for RenderQuality {
     }
 }
 
+/// `X,Y` in metres, for `--target-jitter`.
+fn parse_jitter(s: &str) -> std::result::Result<[f64; 2], String> {
+    let v: Vec<f64> = s.split(',').map(|p| p.trim().parse::<f64>()).collect::<std::result::Result<_, _>>()
+        .map_err(|_| format!("'{s}' is not two numbers X,Y (metres), e.g. 0.01,0.02"))?;
+    v.try_into().map_err(|_| format!("'{s}' is not two numbers X,Y (metres), e.g. 0.01,0.02"))
+}
+
 fn parse_policies(s: &str) -> Result<Vec<PolicyShare>> {
     s.split(',')
         .filter(|p| !p.trim().is_empty())
@@ -262,7 +273,7 @@ fn parse_policies(s: &str) -> Result<Vec<PolicyShare>> {
 
 #[allow(clippy::too_many_arguments)]
 fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, seed: u64, policies: Option<String>, starts: Starts,
-           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, out: &PathBuf) -> Result<()> {
+           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, target_jitter: Option<[f64; 2]>, out: &PathBuf) -> Result<()> {
     let policies = match policies {
         Some(p) => parse_policies(&p)?,
         None => default_policies(task, kind),
@@ -273,7 +284,13 @@ fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, see
         anyhow::bail!("--reversal: only the suboptimal openings read it, and the mixture has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal to --policies)");
     }
     let workers = workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-    let spec = CollectSpec { task, kind, obs, transitions, seed, policies, starts, episode_len: episode_len.unwrap_or(task.episode_len()), workers, options };
+    if let Some(j) = target_jitter {
+        if task != TaskKind::Drawer {
+            anyhow::bail!("--target-jitter: only the drawer task places a target in a drawer (task is {})", task.name());
+        }
+        cog::env::drawer::check_target_jitter(j, "--target-jitter")?;
+    }
+    let spec = CollectSpec { task, kind, obs, transitions, seed, policies, starts, episode_len: episode_len.unwrap_or(task.episode_len()), workers, options, target_jitter };
     let r = cog::data::collect::collect(&spec, out, std::io::IsTerminal::is_terminal(&std::io::stderr()))?;
     println!(
         "wrote {}: {} episodes, {} transitions in {:.1} s ({:.0} transitions/s, {} workers)",
@@ -430,8 +447,8 @@ fn main() -> ExitCode {
             (None, None) => unreachable!("clap requires --scene or --task"),
         },
         Command::Bench(b) => bench(b),
-        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, out } => {
-            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, &out)
+        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, out } => {
+            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, &out)
         }
         Command::QProfile { config, method, seed, skill, output } => (|| {
             let mut loaded = cog::experiment::config::Loaded::from_file(&config)?;

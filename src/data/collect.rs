@@ -30,6 +30,19 @@ pub struct CollectSpec {
     pub workers: usize,
     /// What the scripts may be told beyond their names (the suboptimal openings' reversal chance).
     pub options: scripted::Options,
+    /// Half-widths (m, x and y) of the target's random placement in the drawer, where not the
+    /// scene's default (`env::drawer::TARGET_JITTER`); drawer only.
+    pub target_jitter: Option<[f64; 2]>,
+}
+
+/// A worker's environment for `spec`.
+fn make_env(spec: &CollectSpec) -> Result<Environment> {
+    let mut env = Environment::new(spec.task, spec.obs)?;
+    env.set_episode_len(spec.episode_len.max(1));
+    if let Some(j) = spec.target_jitter {
+        env.set_target_jitter(j)?;
+    }
+    Ok(env)
 }
 
 /// The paper's data composition (Appendix A.1): pick-place prior = grasp attempts from the table,
@@ -214,11 +227,7 @@ pub fn collect(spec: &CollectSpec, out: &Path, show_progress: bool) -> Result<Co
     let plan = Plan::new(spec)?;
     let t = spec.episode_len.max(1);
     let episodes = spec.transitions.div_ceil(t).max(1);
-    let probe = {
-        let mut env = Environment::new(spec.task, spec.obs)?;
-        env.set_episode_len(t);
-        env
-    };
+    let probe = make_env(spec)?;
     let observation_layout = match spec.obs {
         ObsMode::State => probe.state_names().iter().map(|s| s.to_string()).collect(),
         ObsMode::Pixels => vec![format!("rgb image {0}x{0}x3 uint8, rows top-down, camera agent", crate::env::IMAGE_SIZE)],
@@ -235,6 +244,7 @@ pub fn collect(spec: &CollectSpec, out: &Path, show_progress: bool) -> Result<Co
         transitions: episodes * t,
         policies: spec.policies.clone(),
         reversal: spec.policies.iter().any(|p| scripted::reads_reversal(&p.name)).then_some(spec.options.reversal),
+        target_jitter: spec.target_jitter,
         conditions: spec.task.conditions().iter().map(|s| s.to_string()).collect(),
         observation_layout,
         robot_state_layout: ROBOT_STATE_NAMES.iter().map(|s| s.to_string()).collect(),
@@ -267,11 +277,8 @@ pub fn collect(spec: &CollectSpec, out: &Path, show_progress: bool) -> Result<Co
             let tx = tx.clone();
             let (next, stop, plan) = (&next, &stop, &plan);
             s.spawn(move || {
-                let mut env = match Environment::new(spec.task, spec.obs) {
-                    Ok(mut env) => {
-                        env.set_episode_len(t);
-                        env
-                    }
+                let mut env = match make_env(spec) {
+                    Ok(env) => env,
                     Err(e) => {
                         let _ = tx.send((usize::MAX, Err(e)));
                         return;

@@ -82,6 +82,9 @@ pub struct Metadata {
     /// `scripted::Options::reversal`, where a policy of the mixture reads it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reversal: Option<f64>,
+    /// The target's placement half-widths (m, x and y), where not the scene's default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_jitter: Option<[f64; 2]>,
     pub conditions: Vec<String>,
     /// Names of the `observations` columns (state), or a description of the image layout.
     pub observation_layout: Vec<String>,

@@ -9,8 +9,26 @@ use anyhow::{anyhow, Result};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-/// Random offset of the target inside the drawer (m, x and y).
-const TARGET_JITTER: [f64; 2] = [0.01, 0.006];
+/// Random offset of the target inside the drawer (m, half-widths in x and y), unless a dataset's
+/// `target_jitter` says otherwise.
+pub const TARGET_JITTER: [f64; 2] = [0.01, 0.006];
+/// The largest half-widths that keep the 35 mm cube inside the bottom drawer (mjcf/drawer.xml:
+/// side walls at x ±0.069 inside, front panel's inner face at y 0.005, target centre at y 0.055).
+pub const MAX_TARGET_JITTER: [f64; 2] = [0.05, 0.03];
+
+/// Checks a target jitter, naming the setting as `field`.
+pub fn check_target_jitter(jitter: [f64; 2], field: &str) -> Result<()> {
+    for (i, axis) in ["x", "y"].iter().enumerate() {
+        let j = jitter[i];
+        if !(j.is_finite() && (0.0..=MAX_TARGET_JITTER[i]).contains(&j)) {
+            return Err(anyhow!(
+                "{field}: {axis} half-width {j} m is outside 0..={} (the cube must stay inside the drawer)",
+                MAX_TARGET_JITTER[i]
+            ));
+        }
+    }
+    Ok(())
+}
 /// Random offset of the bottle along the drawer front in blocked 2 (m).
 const OBSTRUCTION_JITTER: f64 = 0.01;
 /// Opened fraction above which a drawer counts as open, below which as closed (as the original).
@@ -34,6 +52,7 @@ pub struct Drawer {
     ee: usize,
     open_distance: f64,
     target_offset: [f64; 3],
+    target_jitter: [f64; 2],
     blocking: [f64; 3],
     /// xy box where the bottle stands when it does not block (and where `move_obstruction` puts it).
     parked_low: [f64; 2],
@@ -81,6 +100,7 @@ impl Drawer {
             ee: m.site("ee")?,
             open_distance,
             target_offset: triple(m.numeric("target_object_in_drawer")?, "target_object_in_drawer", src)?,
+            target_jitter: TARGET_JITTER,
             blocking,
             parked_low: numbers(m.numeric("obstruction_parked_low")?, "obstruction_parked_low", src)?,
             parked_high: numbers(m.numeric("obstruction_parked_high")?, "obstruction_parked_high", src)?,
@@ -127,9 +147,10 @@ impl Task for Drawer {
         sim.data.kinematics();
         // The target sits on the bottom drawer's floor, a little off centre.
         let d = sim.data.xpos(self.bottom_body);
+        let j = self.target_jitter;
         let t = [
-            d[0] + self.target_offset[0] + rng.gen_range(-TARGET_JITTER[0]..=TARGET_JITTER[0]),
-            d[1] + self.target_offset[1] + rng.gen_range(-TARGET_JITTER[1]..=TARGET_JITTER[1]),
+            d[0] + self.target_offset[0] + rng.gen_range(-j[0]..=j[0]),
+            d[1] + self.target_offset[1] + rng.gen_range(-j[1]..=j[1]),
             d[2] + self.target_offset[2],
         ];
         sim.set_free_body("target_object_free", t, yaw_quat(0.0))?;
@@ -153,6 +174,12 @@ impl Task for Drawer {
             let yaw = rng.gen_range(-1.0..=1.0);
             sim.set_free_body(joint, [x, y, self.distractor_z[i]], yaw_quat(yaw))?;
         }
+        Ok(())
+    }
+
+    fn set_target_jitter(&mut self, jitter: [f64; 2]) -> Result<()> {
+        check_target_jitter(jitter, "target jitter")?;
+        self.target_jitter = jitter;
         Ok(())
     }
 

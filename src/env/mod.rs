@@ -284,6 +284,12 @@ impl Environment {
         s
     }
 
+    /// Widens or narrows where the task's object is placed in every later episode (drawer only:
+    /// the target's half-widths in x and y, m; default `drawer::TARGET_JITTER`).
+    pub fn set_target_jitter(&mut self, jitter: [f64; 2]) -> Result<()> {
+        self.task.set_target_jitter(jitter)
+    }
+
     /// Starts an episode from a named initial condition; the same seed gives the same episode.
     pub fn reset(&mut self, condition: &str, seed: u64) -> Result<Observation> {
         let c = self.kind().condition_index(condition)?;

@@ -79,6 +79,12 @@ pub trait Task: Send {
     /// condition says otherwise.
     fn set_up(&mut self, sim: &mut Sim, condition: usize, rng: &mut ChaCha8Rng) -> Result<()>;
 
+    /// Sets the half-widths (m, x and y) of the uniform random offset of the object the task is
+    /// about from its place in the scene, for every later `set_up`. Only the drawer task has one.
+    fn set_target_jitter(&mut self, _jitter: [f64; 2]) -> Result<()> {
+        bail!("task {} has no target jitter setting (only drawer has)", self.kind().name())
+    }
+
     /// Names of the task part of the `state` observation, in order.
     fn state_names(&self) -> &'static [&'static str];
     /// Appends the task part of the `state` observation (true object and drawer state).

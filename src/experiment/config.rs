@@ -78,6 +78,12 @@ pub struct DatasetConfig {
     /// and the dataset key when unset, so configs without it keep theirs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reversal: Option<f64>,
+    /// Half-widths (m, x and y) of the uniform random placement of the target in the bottom
+    /// drawer for this dataset's episodes (default [0.01, 0.006], `env::drawer::TARGET_JITTER`);
+    /// drawer only. Evaluation always uses the default. Left out of the settings and the
+    /// dataset key when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_jitter: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -349,6 +355,12 @@ impl Loaded {
                 if !d.policies.iter().flatten().any(|(name, _)| crate::scripted::reads_reversal(name)) {
                     bail!("{key}.reversal: only the suboptimal openings read it, and {key}.policies has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal, or remove reversal)");
                 }
+            }
+            if let Some(j) = d.target_jitter {
+                if c.task != TaskKind::Drawer {
+                    bail!("{key}.target_jitter: only the drawer task places a target in a drawer (task is {})", c.task.name());
+                }
+                crate::env::drawer::check_target_jitter(j, &format!("{key}.target_jitter"))?;
             }
         }
         if let Some(h) = &c.learner.hidden {
