@@ -45,3 +45,29 @@ fn render_errors_are_one_line_with_status_1() {
     assert!(stderr.contains("camera") && stderr.contains("nope"), "{stderr}");
     assert!(!std::path::Path::new(out).exists(), "nothing written on error");
 }
+
+/// `cog collect --target-jitter` refuses what it cannot use before collecting anything: a
+/// malformed pair (clap's error, status 2), pick-place, a half-width that would leave the drawer.
+#[test]
+fn collect_refuses_a_bad_target_jitter_before_writing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("d.npz");
+    let out = out.to_str().unwrap();
+    let base = ["collect", "--kind", "task", "--transitions", "80", "--workers", "1", "--out", out];
+    let with = |task: &str, j: &str| {
+        let mut a = base.to_vec();
+        a.extend(["--task", task, "--target-jitter", j]);
+        cog(&a)
+    };
+    let (code, _, stderr) = with("drawer", "0.01");
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("is not two numbers X,Y"), "{stderr}");
+    let (code, _, stderr) = with("pick_place", "0.01,0.01");
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("--target-jitter") && stderr.contains("only the drawer task"), "{stderr}");
+    let (code, _, stderr) = with("drawer", "0.01,0.04");
+    assert_eq!(code, 1, "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("--target-jitter: y half-width 0.04"), "{stderr}");
+    assert!(!std::path::Path::new(out).exists(), "nothing written on error");
+}

@@ -252,9 +252,8 @@ impl From<Quality> for RenderQuality {
 
 /// `X,Y` in metres, for `--target-jitter`.
 fn parse_jitter(s: &str) -> std::result::Result<[f64; 2], String> {
-    let v: Vec<f64> = s.split(',').map(|p| p.trim().parse::<f64>()).collect::<std::result::Result<_, _>>()
-        .map_err(|_| format!("'{s}' is not two numbers X,Y (metres), e.g. 0.01,0.02"))?;
-    v.try_into().map_err(|_| format!("'{s}' is not two numbers X,Y (metres), e.g. 0.01,0.02"))
+    let two: Option<[f64; 2]> = s.split(',').map(|p| p.trim().parse::<f64>().ok()).collect::<Option<Vec<f64>>>().and_then(|v| v.try_into().ok());
+    two.ok_or_else(|| format!("'{s}' is not two numbers X,Y (metres), e.g. 0.01,0.02"))
 }
 
 fn parse_policies(s: &str) -> Result<Vec<PolicyShare>> {
@@ -285,10 +284,7 @@ fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, see
     }
     let workers = workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
     if let Some(j) = target_jitter {
-        if task != TaskKind::Drawer {
-            anyhow::bail!("--target-jitter: only the drawer task places a target in a drawer (task is {})", task.name());
-        }
-        cog::env::drawer::check_target_jitter(j, "--target-jitter")?;
+        cog::env::drawer::check_target_jitter(task, j, "--target-jitter")?;
     }
     let spec = CollectSpec { task, kind, obs, transitions, seed, policies, starts, episode_len: episode_len.unwrap_or(task.episode_len()), workers, options, target_jitter };
     let r = cog::data::collect::collect(&spec, out, std::io::IsTerminal::is_terminal(&std::io::stderr()))?;

@@ -16,8 +16,11 @@ pub const TARGET_JITTER: [f64; 2] = [0.01, 0.006];
 /// side walls at x ±0.069 inside, front panel's inner face at y 0.005, target centre at y 0.055).
 pub const MAX_TARGET_JITTER: [f64; 2] = [0.05, 0.03];
 
-/// Checks a target jitter, naming the setting as `field`.
-pub fn check_target_jitter(jitter: [f64; 2], field: &str) -> Result<()> {
+/// Checks a target jitter for `task`, naming the setting as `field`.
+pub fn check_target_jitter(task: TaskKind, jitter: [f64; 2], field: &str) -> Result<()> {
+    if task != TaskKind::Drawer {
+        return Err(anyhow!("{field}: only the drawer task places a target in a drawer (task is {})", task.name()));
+    }
     for (i, axis) in ["x", "y"].iter().enumerate() {
         let j = jitter[i];
         if !(j.is_finite() && (0.0..=MAX_TARGET_JITTER[i]).contains(&j)) {
@@ -178,7 +181,7 @@ impl Task for Drawer {
     }
 
     fn set_target_jitter(&mut self, jitter: [f64; 2]) -> Result<()> {
-        check_target_jitter(jitter, "target jitter")?;
+        check_target_jitter(TaskKind::Drawer, jitter, "target jitter")?;
         self.target_jitter = jitter;
         Ok(())
     }

@@ -357,10 +357,7 @@ impl Loaded {
                 }
             }
             if let Some(j) = d.target_jitter {
-                if c.task != TaskKind::Drawer {
-                    bail!("{key}.target_jitter: only the drawer task places a target in a drawer (task is {})", c.task.name());
-                }
-                crate::env::drawer::check_target_jitter(j, &format!("{key}.target_jitter"))?;
+                crate::env::drawer::check_target_jitter(c.task, j, &format!("{key}.target_jitter"))?;
             }
         }
         if let Some(h) = &c.learner.hidden {
