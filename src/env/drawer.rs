@@ -32,6 +32,7 @@ pub fn check_target_jitter(task: TaskKind, jitter: [f64; 2], field: &str) -> Res
     }
     Ok(())
 }
+
 /// Random offset of the bottle along the drawer front in blocked 2 (m).
 const OBSTRUCTION_JITTER: f64 = 0.01;
 /// Opened fraction above which a drawer counts as open, below which as closed (as the original).
