@@ -450,6 +450,55 @@ fn grasps_lift_once_the_fingers_settle() {
     assert!(settled_holds.is_empty(), "held still with the fingers settled: {settled_holds:#?}");
 }
 
+/// A bottle's put-down rises as soon as the fingers have stopped opening: no step between the
+/// open command and the first rise starts with the latch open and the fingers settled. To
+/// scripts version 13 the put-down held still for a fixed 4 steps after the open while the
+/// fingers stopped opening after two or three, so the data both stayed and rose at the same
+/// state: of the blocked-2 prior's transitions with the fingers open around the set-down bottle,
+/// 1,014 were near-still and 421 rose (results/README.md, session 19;
+/// `scripts/release_actions.py`), and COG's actor stalled there. Counted from the last open
+/// command (gripper action above 0.5) to the first rise (z action above 0.5).
+#[test]
+fn put_downs_rise_once_the_fingers_settle() {
+    use cog::env::GRIPPER_ACTION;
+    use cog::scripted::motion::grip_released;
+    let (spec, mut env, mut policy) = script_env("move_obstruction");
+    let (mut releases, mut settled_holds, mut held_steps) = (0usize, Vec::new(), 0usize);
+    for seed in 41_000..41_008u64 {
+        env.reset(spec.conditions[0], seed).unwrap();
+        let (mut carrying, mut released, mut risen) = (false, false, false);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+        run_script_observing(&mut env, policy.as_mut(), &mut rng, |env, a| {
+            if risen {
+                return;
+            }
+            if a[GRIPPER_ACTION] < -0.5 {
+                carrying = true;
+                return;
+            }
+            if carrying && a[GRIPPER_ACTION] > 0.5 {
+                released = true;
+                releases += 1;
+                return;
+            }
+            if !released {
+                return;
+            }
+            if a[2] > 0.5 {
+                risen = true;
+                return;
+            }
+            held_steps += 1;
+            if grip_released(env) {
+                settled_holds.push(format!("seed {seed} step {}", env.t()));
+            }
+        });
+    }
+    println!("{releases} releases, {held_steps} steps held between the open and the rise");
+    assert!(releases >= 6, "only {releases} of 8 bottle moves released the bottle");
+    assert!(settled_holds.is_empty(), "held still with the fingers settled open: {settled_holds:#?}");
+}
+
 /// A drawer pull ends when the drawer is at its open end stop, a push when it is at its closed
 /// one: the opened fraction is in the observation, so the data never both drags on and lets go
 /// at the same state. Scripts version 7 pulled on for a travel drawn per episode (0.09–0.14 m

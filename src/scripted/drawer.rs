@@ -181,7 +181,7 @@ pub fn move_obstruction(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) ->
     let xy = [uniform(rng, lo[0], hi[0]), uniform(rng, lo[1], hi[1])];
     // Stood up where the openings' starts park it (results/README.md, scripts version 10).
     let rest_z = env.sim.data.xpos(bottle)[2];
-    goals.extend(motion::put_down_body(bottle, xy, rest_z, uniform(rng, 0.07, 0.09), g.yaw, gauss(rng, 0.004, 0.002, 0.001, 0.008), 4, g.above_z));
+    goals.extend(motion::put_down_body(bottle, xy, rest_z, uniform(rng, 0.07, 0.09), g.yaw, gauss(rng, 0.004, 0.002, 0.001, 0.008), g.above_z));
     (finish(goals, Grip::Open), Check::Event("obstruction_cleared"))
 }
 

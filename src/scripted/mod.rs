@@ -89,11 +89,15 @@ pub const NAMES: &[&str] = &[
 /// 13: the drawer openings and closings approach the handle at about the neutral height (0.175)
 ///    and descend there, so that from blocked 1 the open top drawer's floor stops them; at
 ///    version 12 the approach at 0.12 shoved the top drawer shut and blocked 1 did not block.
+/// 14: the bottle moves' put-down rises as soon as the fingers have stopped opening
+///    (`motion::Goal::Release`, two or three steps), not after a fixed wait of 4 steps: the data
+///    mostly stayed where it also rose, and COG's actor stalled there from blocked 2 on its own
+///    prior (results/README.md, session 19).
 ///
 /// Added without a raise, as no mixture that existed draws them (the others' streams are
 /// unchanged): `drawer_open_suboptimal` and `close_top_open_bottom_suboptimal` (session 15),
 /// for priors of one condition as the original's (results/README.md).
-pub const SCRIPTS_VERSION: u32 = 13;
+pub const SCRIPTS_VERSION: u32 = 14;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data

@@ -93,6 +93,14 @@ pub enum Goal {
     /// data both stayed and lifted at one and the same grip, mostly stayed, and COG's actor
     /// stalled there from blocked 2 (results/README.md, session 12).
     Squeeze { limit: usize },
+    /// Opens the gripper and holds the end-effector where the goal began until the fingers have
+    /// stopped opening (the latch open and the fingers no longer opening faster than
+    /// [`SETTLED_FINGER_SPEED`]), or after `limit` steps: usually two or three steps. The
+    /// release's counterpart of [`Goal::Squeeze`]: to version 13 a put-down held still for a
+    /// fixed 4 steps after the open, so the data both stayed and rose with the fingers open
+    /// around the bottle, mostly stayed, and COG's actor stalled there from blocked 2
+    /// (results/README.md, session 19; `scripts/release_actions.py`).
+    Release { limit: usize },
     /// The neutral action for `steps` steps (the arm servos to its neutral joint pose).
     Neutral { grip: Grip, steps: usize },
     /// Drags a drawer by `dy` along y from where the goal began (−: open, +: closed) with the
@@ -253,6 +261,14 @@ impl Plan {
                     steer(&mut cmd, p, self.anchor, 1.0);
                     cmd[GRIPPER_ACTION] = grip_command(env, Grip::Close);
                 }
+                Goal::Release { limit } => {
+                    if grip_released(env) || self.t >= limit {
+                        self.advance(env);
+                        continue;
+                    }
+                    steer(&mut cmd, p, self.anchor, 1.0);
+                    cmd[GRIPPER_ACTION] = grip_command(env, Grip::Open);
+                }
                 Goal::Neutral { grip, steps } => {
                     // First turn the wrist back to the neutral yaw where the skill ended (up to
                     // `steps − NEUTRAL_PRESS_STEPS` steps, holding the position), then press
@@ -325,6 +341,12 @@ pub fn noisy(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng) -> Action {
 /// than [`SETTLED_FINGER_SPEED`] (where [`Goal::Squeeze`] ends).
 pub fn grip_settled(env: &Environment) -> bool {
     env.sim.robot.gripper == Gripper::Closed && env.sim.robot.finger_opening_rate(&env.sim.data) > -SETTLED_FINGER_SPEED
+}
+
+/// Whether an opened grip has settled: the latch open and the fingers no longer opening faster
+/// than [`SETTLED_FINGER_SPEED`] (where [`Goal::Release`] ends).
+pub fn grip_released(env: &Environment) -> bool {
+    env.sim.robot.gripper == Gripper::Open && env.sim.robot.finger_opening_rate(&env.sim.data) < SETTLED_FINGER_SPEED
 }
 
 pub fn ee(env: &Environment) -> [f64; 3] {
@@ -400,6 +422,8 @@ pub struct GraspParams {
 
 /// Most steps of a grasp's squeeze (version 11's longest fixed squeeze).
 pub const SQUEEZE_LIMIT: usize = 9;
+/// Steps a [`Goal::Release`] holds at most (the fixed wait it replaced at version 14 was 4).
+pub const RELEASE_LIMIT: usize = 6;
 
 pub fn grasp(g: &GraspParams) -> Vec<Goal> {
     vec![
@@ -413,14 +437,15 @@ pub fn grasp(g: &GraspParams) -> Vec<Goal> {
 /// Set held `body` down standing at `xy`, its centre at `rest_z` when it stands on the table:
 /// carry it with its centre `lift` above that, lower it until it touches down (the target lies
 /// 5 mm below its resting height, so the gripper opens within `open_within` of touching down or
-/// after the move's last step), open, wait `settle` steps, then rise straight up to `retreat_z`
-/// before anything else, so that the fingers clear a tall body's top. Aimed at where the body
-/// goes, not the end-effector: [`Point::Carried`].
-pub fn put_down_body(body: usize, xy: [f64; 2], rest_z: f64, lift: f64, yaw: f64, open_within: f64, settle: usize, retreat_z: f64) -> Vec<Goal> {
+/// after the move's last step), open and hold until the fingers have stopped opening
+/// ([`Goal::Release`]), then rise straight up to `retreat_z` before anything else, so that the
+/// fingers clear a tall body's top. Aimed at where the body goes, not the end-effector:
+/// [`Point::Carried`].
+pub fn put_down_body(body: usize, xy: [f64; 2], rest_z: f64, lift: f64, yaw: f64, open_within: f64, retreat_z: f64) -> Vec<Goal> {
     vec![
         mv(Point::Carried { body, to: [xy[0], xy[1], rest_z + lift] }, yaw, Grip::Close, 0.025, 14),
         mv(Point::Carried { body, to: [xy[0], xy[1], rest_z - 0.005] }, yaw, Grip::Close, open_within + 0.005, 10),
-        Goal::Wait { grip: Grip::Open, steps: settle },
+        Goal::Release { limit: RELEASE_LIMIT },
         mv(Point::Anchor { offset: [0.0; 3], z: Some(retreat_z) }, yaw, Grip::Open, 0.015, 6),
     ]
 }
