@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """How a method's 10-episode evaluations swing late in training, and whether the novel drawer
 conditions swing with the training condition: per cell, each condition's evaluations from step
-FROM on; pooled over the cells, the correlation of the open-drawer rate with the closed-drawer
-and blocked-1 rates, and the closed-drawer rate when the open-drawer rate is low or high.
+FROM on; pooled over the cells, the correlation of the open-drawer rate with the closed-drawer,
+blocked-1 and blocked-2 rates, and the closed-drawer rate when the open-drawer rate is low or high.
 
     python3 scripts/curve_swings.py [--method cog] [--from 40000] results/table1-state/drawer_v9_cog_bc/results.json ...
 
@@ -39,11 +39,11 @@ def main():
                 v = [p["success"][cond] for p in pts]
                 pooled[cond] += v
                 print(f"  {cond:<17} mean {sum(v) / len(v):.2f}  [{' '.join(f'{x:.1f}' for x in v)}]")
-    o, cl, b1 = pooled["open_drawer"], pooled["closed_drawer"], pooled["blocked_top_open"]
+    o, cl, b1, b2 = (pooled[c] for c in CONDS)
     print(f"pooled: {len(o)} evaluations from step {args.start}")
-    pairs = [(name, v) for name, v in [("closed", cl), ("blocked 1", b1)] if len(v) == len(o)]
+    pairs = [(name, v) for name, v in [("closed", cl), ("blocked 1", b1), ("blocked 2", b2)] if len(v) == len(o)]
     corrs = [f"corr(open, {n}) {corr(o, v):.2f}" for n, v in pairs]
-    if len(pairs) == 2:
+    if len(cl) == len(b1) == len(o):
         corrs.append(f"corr(closed, blocked 1) {corr(cl, b1):.2f}")
     print("  " + "   ".join(corrs))
     for name, keep in [("open < 0.5", lambda x: x < 0.5), ("open >= 0.8", lambda x: x >= 0.8)]:
