@@ -7,9 +7,9 @@ put-down, not the approach), split by action — near-still (translation command
 a lift (z command ≥ 0.3), something else — with each part's count per prior skill, then the same
 split for fingers still opening and fully open (finger opening within 1 mm of the selection's 90th percentile). These
 are the states where COG's actor stalls from blocked 2 on its own prior (results/README.md,
-session 19): the bottle moves' put-down waits `settle` steps open before it rises
-(`motion::put_down_body`), so a state-based policy sees still and lifting actions at the same
-state. Last, over the bottle moves' episodes, how many steps lie from the open command (gripper
+session 19): to scripts version 13 the bottle moves' put-down waited 4 steps open before it rose
+(`motion::put_down_body`), so a state-based policy saw still and lifting actions at the same
+state; version 14 rises once the fingers have stopped opening. Last, over the bottle moves' episodes, how many steps lie from the open command (gripper
 action above 0.5) to the first lift command (z action above 0.5).
 
     PYTHONPATH=.deps/numpy:scripts python3 scripts/release_actions.py runs/drawer_v13_blocked2_only/data/prior-*.npz

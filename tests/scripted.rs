@@ -453,7 +453,7 @@ fn grasps_lift_once_the_fingers_settle() {
 /// A bottle's put-down rises as soon as the fingers have stopped opening: no step between the
 /// open command and the first rise starts with the latch open and the fingers settled. To
 /// scripts version 13 the put-down held still for a fixed 4 steps after the open while the
-/// fingers stopped opening after two or three, so the data both stayed and rose at the same
+/// fingers stopped opening within one or two, so the data both stayed and rose at the same
 /// state: of the blocked-2 prior's transitions with the fingers open around the set-down bottle,
 /// 1,014 were near-still and 421 rose (results/README.md, session 19;
 /// `scripts/release_actions.py`), and COG's actor stalled there. Counted from the last open

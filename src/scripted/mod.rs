@@ -90,7 +90,7 @@ pub const NAMES: &[&str] = &[
 ///    and descend there, so that from blocked 1 the open top drawer's floor stops them; at
 ///    version 12 the approach at 0.12 shoved the top drawer shut and blocked 1 did not block.
 /// 14: the bottle moves' put-down rises as soon as the fingers have stopped opening
-///    (`motion::Goal::Release`, two or three steps), not after a fixed wait of 4 steps: the data
+///    (`motion::Goal::Release`, usually the step after the open), not after a fixed wait of 4: the data
 ///    mostly stayed where it also rose, and COG's actor stalled there from blocked 2 on its own
 ///    prior (results/README.md, session 19).
 ///

@@ -95,7 +95,7 @@ pub enum Goal {
     Squeeze { limit: usize },
     /// Opens the gripper and holds the end-effector where the goal began until the fingers have
     /// stopped opening (the latch open and the fingers no longer opening faster than
-    /// [`SETTLED_FINGER_SPEED`]), or after `limit` steps: usually two or three steps. The
+    /// [`SETTLED_FINGER_SPEED`]), or after `limit` steps: usually one step, the open. The
     /// release's counterpart of [`Goal::Squeeze`]: to version 13 a put-down held still for a
     /// fixed 4 steps after the open, so the data both stayed and rose with the fingers open
     /// around the bottle, mostly stayed, and COG's actor stalled there from blocked 2
