@@ -408,46 +408,58 @@ fn an_opening_from_blocked_1_is_stopped_by_the_top_drawer() {
 /// held per grasp here with a 9-step squeeze, 0.2 now), so the data both stayed and lifted at the same grip: of the
 /// drawer prior's transitions holding the bottle where it stood, 1,878 were near-still and 304
 /// lifted (results/README.md, session 12; `scripts/squeeze_actions.py`), and COG's actor stalled
-/// there from blocked 2. Counted from the close command to the first lift (z action above 0.5:
-/// the lift's is ~0.9, a hold's 0 ± the noise's 0.1).
+/// there from blocked 2. Counted from the close command to the first lift.
 #[test]
 fn grasps_lift_once_the_fingers_settle() {
     use cog::env::GRIPPER_ACTION;
     use cog::scripted::motion::grip_settled;
-    let (mut grasps, mut settled_holds, mut squeeze_steps) = (0usize, Vec::new(), 0usize);
+    let (mut grasps, mut squeeze_steps, mut settled_holds) = (0usize, 0usize, Vec::new());
     for name in ["grasp", "move_obstruction", "take_target"] {
-        let (spec, mut env, mut policy) = script_env(name);
-        for k in 0..6u64 {
-            let seed = 40_000 + k;
-            env.reset(spec.conditions[0], seed).unwrap();
-            let (mut closing, mut lifted) = (false, false);
-            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
-            run_script_observing(&mut env, policy.as_mut(), &mut rng, |env, a| {
-                if lifted {
-                    return;
-                }
-                if a[GRIPPER_ACTION] < -0.5 {
-                    closing = true;
-                    grasps += 1;
-                    return;
-                }
-                if !closing {
-                    return;
-                }
-                if a[2] > 0.5 {
-                    lifted = true;
-                    return;
-                }
-                squeeze_steps += 1;
-                if grip_settled(env) {
-                    settled_holds.push(format!("{name} seed {seed} step {}", env.t()));
-                }
-            });
-        }
+        let seeds: Vec<u64> = (0..6u64).map(|k| 40_000 + k).collect();
+        let (n, held, settled) = holds_before_the_rise(name, &seeds, |a| a[GRIPPER_ACTION] < -0.5, grip_settled);
+        grasps += n;
+        squeeze_steps += held;
+        settled_holds.extend(settled);
     }
     println!("{grasps} grasps, {squeeze_steps} steps held between the close and the lift");
     assert!(grasps >= 15, "only {grasps} grasps closed");
     assert!(settled_holds.is_empty(), "held still with the fingers settled: {settled_holds:#?}");
+}
+
+/// Runs `name`'s script from its first condition for each of `seeds` and watches the steps from
+/// an action that `starts` (a gripper command; each is counted) to the first rise after it (z
+/// action above 0.5, the rise's ~0.9 against a hold's 0 ± the noise's 0.1): (actions that
+/// started, steps held in between, the held steps that began with `settled` already true).
+fn holds_before_the_rise(name: &str, seeds: &[u64], starts: fn(&cog::env::Action) -> bool, settled: fn(&Environment) -> bool) -> (usize, usize, Vec<String>) {
+    let (spec, mut env, mut policy) = script_env(name);
+    let (mut started, mut held, mut settled_holds) = (0usize, 0usize, Vec::new());
+    for &seed in seeds {
+        env.reset(spec.conditions[0], seed).unwrap();
+        let (mut holding, mut risen) = (false, false);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+        run_script_observing(&mut env, policy.as_mut(), &mut rng, |env, a| {
+            if risen {
+                return;
+            }
+            if starts(a) {
+                holding = true;
+                started += 1;
+                return;
+            }
+            if !holding {
+                return;
+            }
+            if a[2] > 0.5 {
+                risen = true;
+                return;
+            }
+            held += 1;
+            if settled(env) {
+                settled_holds.push(format!("{name} seed {seed} step {}", env.t()));
+            }
+        });
+    }
+    (started, held, settled_holds)
 }
 
 /// A bottle's put-down rises as soon as the fingers have stopped opening: no step between the
@@ -456,44 +468,15 @@ fn grasps_lift_once_the_fingers_settle() {
 /// fingers stopped opening within one or two, so the data both stayed and rose at the same
 /// state: of the blocked-2 prior's transitions with the fingers open around the set-down bottle,
 /// 1,014 were near-still and 421 rose (results/README.md, session 19;
-/// `scripts/release_actions.py`), and COG's actor stalled there. Counted from the last open
-/// command (gripper action above 0.5) to the first rise (z action above 0.5).
+/// `scripts/release_actions.py`), and COG's actor stalled there. Counted from the open
+/// command (gripper action above 0.5) to the first rise.
 #[test]
 fn put_downs_rise_once_the_fingers_settle() {
     use cog::env::GRIPPER_ACTION;
     use cog::scripted::motion::grip_released;
-    let (spec, mut env, mut policy) = script_env("move_obstruction");
-    let (mut releases, mut settled_holds, mut held_steps) = (0usize, Vec::new(), 0usize);
-    for seed in 41_000..41_008u64 {
-        env.reset(spec.conditions[0], seed).unwrap();
-        let (mut carrying, mut released, mut risen) = (false, false, false);
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
-        run_script_observing(&mut env, policy.as_mut(), &mut rng, |env, a| {
-            if risen {
-                return;
-            }
-            if a[GRIPPER_ACTION] < -0.5 {
-                carrying = true;
-                return;
-            }
-            if carrying && a[GRIPPER_ACTION] > 0.5 {
-                released = true;
-                releases += 1;
-                return;
-            }
-            if !released {
-                return;
-            }
-            if a[2] > 0.5 {
-                risen = true;
-                return;
-            }
-            held_steps += 1;
-            if grip_released(env) {
-                settled_holds.push(format!("seed {seed} step {}", env.t()));
-            }
-        });
-    }
+    // The bottle moves start with the gripper open, so their first open command is the release.
+    let seeds: Vec<u64> = (41_000..41_008u64).collect();
+    let (releases, held_steps, settled_holds) = holds_before_the_rise("move_obstruction", &seeds, |a| a[GRIPPER_ACTION] > 0.5, grip_released);
     println!("{releases} releases, {held_steps} steps held between the open and the rise");
     assert!(releases >= 6, "only {releases} of 8 bottle moves released the bottle");
     assert!(settled_holds.is_empty(), "held still with the fingers settled open: {settled_holds:#?}");
