@@ -128,6 +128,7 @@
       <freejoint name="obstruction_free"/>
       <geom name="obstruction" type="cylinder" size="0.03 0.05" mass="0.25" condim="6" friction="2 0.02 0.002" rgba="0.85 0.2 0.2 1"/>
       <site name="obstruction" size="0.004" group="3"/>
+      <site name="obstruction_top" pos="0 0 0.05" size="0.004" group="3"/>
     </body>
 
     <!-- distractors for prior data: 40 mm tall cylinder (r 18 mm, 40 g) and a 30 mm cube (35 g) -->

@@ -21,7 +21,7 @@
   joint limit and squeeze with 0.5*kp*(halfwidth - 0) per finger (about 3.5 N on a 35 mm cube).
 
   Sites: ee (grasp centre between the finger pads, 15 mm up from the fingertips),
-  left_fingertip, right_fingertip.  The ee site frame is the gripper frame:
+  left_fingertip, right_fingertip, palm (the finger plate's face, 25 mm behind ee).  The ee site frame is the gripper frame:
   x = approach direction (palm -> fingertips), y = finger opening direction (towards the left
   finger), z = x cross y.  "Pointing down" with waist = wrist_rotate = 0 is ee quat (w x y z)
   = (0.7071, 0, 0.7071, 0), i.e. x_ee = -z_world, y_ee = +y_world, z_ee = +x_world.
@@ -98,6 +98,9 @@
                   <geom type="box" size="0.006 0.046 0.012" pos="0.060 0 0"/>
                   <!-- grasp centre: 25 mm beyond the plate, 15 mm up from the fingertips -->
                   <site name="ee" pos="0.091 0 0" rgba="0 1 0 1"/>
+                  <!-- the plate's face towards the fingertips: the first thing a body taller than
+                       the pads meets between the fingers (the bottle's grasp, scripts version 15) -->
+                  <site name="palm" pos="0.066 0 0" size="0.004" group="3"/>
                   <!-- finger body origins sit on the pad face, at y = +-q; pads span x 0.056..0.106 -->
                   <body name="left_finger_link" pos="0 0.037 0">
                     <inertial pos="0.081 0.004 0" mass="0.016" diaginertia="4e-6 4e-6 4e-6"/>

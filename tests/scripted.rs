@@ -77,7 +77,7 @@ fn run_in(name: &str, conditions: &[&str], n: usize, base: u64) -> Tally {
 }
 
 /// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2,
-/// scripts version 13 (version 12: drawer_open 0.79, drawer_close 0.99, close_top_open_bottom
+/// scripts version 15 (versions 13–14: move_obstruction 0.88, the rest as now; version 12: drawer_open 0.79, drawer_close 0.99, close_top_open_bottom
 /// 0.76, the rest as now; version 11: grasp 0.79, pick_place 0.67, move_obstruction 0.91,
 /// grasp_distractor 0.41, pick_place_distractor 0.49, unhelpful 0.45, the rest as now; over 400
 /// episodes grasp 0.70 against 0.76, pick_place 0.80 against 0.75, move_obstruction 0.87 against
@@ -92,7 +92,7 @@ const MEASURED: &[(&str, f64)] = &[
     ("top_drawer_close", 0.95),
     ("close_top_open_bottom", 0.85),
     ("close_top_open_bottom_suboptimal", 0.08),
-    ("move_obstruction", 0.88),
+    ("move_obstruction", 0.97),
     ("grasp_distractor", 0.38),
     ("pick_place_distractor", 0.46),
     ("unhelpful", 0.38),
@@ -416,7 +416,7 @@ fn grasps_lift_once_the_fingers_settle() {
     let (mut grasps, mut squeeze_steps, mut settled_holds) = (0usize, 0usize, Vec::new());
     for name in ["grasp", "move_obstruction", "take_target"] {
         let seeds: Vec<u64> = (0..6u64).map(|k| 40_000 + k).collect();
-        let (n, held, settled) = holds_before_the_rise(name, &seeds, |a| a[GRIPPER_ACTION] < -0.5, grip_settled);
+        let (n, held, settled) = holds_before_the_rise(name, &seeds, |_, a| a[GRIPPER_ACTION] < -0.5, grip_settled);
         grasps += n;
         squeeze_steps += held;
         settled_holds.extend(settled);
@@ -427,10 +427,10 @@ fn grasps_lift_once_the_fingers_settle() {
 }
 
 /// Runs `name`'s script from its first condition for each of `seeds` and watches the steps from
-/// an action that `starts` (a gripper command; each is counted) to the first rise after it (z
+/// an action that `starts` (a gripper command in a given state; each is counted) to the first rise after it (z
 /// action above 0.5, the rise's ~0.9 against a hold's 0 ± the noise's 0.1): (actions that
 /// started, steps held in between, the held steps that began with `settled` already true).
-fn holds_before_the_rise(name: &str, seeds: &[u64], starts: fn(&cog::env::Action) -> bool, settled: fn(&Environment) -> bool) -> (usize, usize, Vec<String>) {
+fn holds_before_the_rise(name: &str, seeds: &[u64], starts: fn(&Environment, &cog::env::Action) -> bool, settled: fn(&Environment) -> bool) -> (usize, usize, Vec<String>) {
     let (spec, mut env, mut policy) = script_env(name);
     let (mut started, mut held, mut settled_holds) = (0usize, 0usize, Vec::new());
     for &seed in seeds {
@@ -441,7 +441,7 @@ fn holds_before_the_rise(name: &str, seeds: &[u64], starts: fn(&cog::env::Action
             if risen {
                 return;
             }
-            if starts(a) {
+            if starts(env, a) {
                 holding = true;
                 started += 1;
                 return;
@@ -469,17 +469,69 @@ fn holds_before_the_rise(name: &str, seeds: &[u64], starts: fn(&cog::env::Action
 /// state: of the blocked-2 prior's transitions with the fingers open around the set-down bottle,
 /// 1,014 were near-still and 421 rose (results/README.md, session 19;
 /// `scripts/release_actions.py`), and COG's actor stalled there. Counted from the open
-/// command (gripper action above 0.5) to the first rise.
+/// command (gripper action above 0.5) with the bottle standing on the table (a bottle dropped on
+/// the way is not put down: the rise after its open is a move down to the retreat height) to
+/// the first rise.
 #[test]
 fn put_downs_rise_once_the_fingers_settle() {
     use cog::env::GRIPPER_ACTION;
     use cog::scripted::motion::grip_released;
     // The bottle moves start with the gripper open, so their first open command is the release.
     let seeds: Vec<u64> = (41_000..41_008u64).collect();
-    let (releases, held_steps, settled_holds) = holds_before_the_rise("move_obstruction", &seeds, |a| a[GRIPPER_ACTION] > 0.5, grip_released);
+    let standing = |env: &Environment, a: &cog::env::Action| {
+        let d = &env.sim.data;
+        let centre = d.xpos(env.sim.model.body("obstruction").unwrap());
+        let top = d.site_xpos(env.sim.model.site("obstruction_top").unwrap());
+        a[GRIPPER_ACTION] > 0.5 && top[2] - centre[2] > 0.045 && centre[2] < 0.06
+    };
+    let (releases, held_steps, settled_holds) = holds_before_the_rise("move_obstruction", &seeds, standing, grip_released);
     println!("{releases} releases, {held_steps} steps held between the open and the rise");
     assert!(releases >= 6, "only {releases} of 8 bottle moves released the bottle");
     assert!(settled_holds.is_empty(), "held still with the fingers settled open: {settled_holds:#?}");
+}
+
+/// A bottle's grasp closes before the palm meets the bottle's top: no step before the close
+/// command starts with the end-effector within 1 mm of the height at which the palm (site
+/// `palm`) touches the standing bottle's top (site `obstruction_top`), where it can get no lower.
+/// To scripts version 14 the approach aimed 5.5–8.5 cm up, below that height (7.5 cm), and one
+/// move in six pressed on the top with the fingers open until the approach's step limit ended it:
+/// of the blocked-2 prior's steps with the fingers open around the standing bottle and the
+/// end-effector that low, 247 closed and 329 did not (results/README.md, session 20), and COG's
+/// actor pressed there. (Version 14 here: 24 such steps in 7 of 24 moves.)
+#[test]
+fn bottle_grasps_close_before_the_palm_meets_its_top() {
+    use cog::env::GRIPPER_ACTION;
+    let (spec, mut env, mut policy) = script_env("move_obstruction");
+    let (mut closes, mut pressing) = (0usize, Vec::new());
+    for seed in 42_000..42_024u64 {
+        env.reset(spec.conditions[0], seed).unwrap();
+        let palm = env.sim.model.site("palm").unwrap();
+        let top = env.sim.model.site("obstruction_top").unwrap();
+        let reach = {
+            let d = &env.sim.data;
+            let (e, p) = (d.site_xpos(env.sim.robot.ee_site()), d.site_xpos(palm));
+            d.site_xpos(top)[2] - ((e[0] - p[0]).powi(2) + (e[1] - p[1]).powi(2) + (e[2] - p[2]).powi(2)).sqrt()
+        };
+        let mut closed = false;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+        run_script_observing(&mut env, policy.as_mut(), &mut rng, |env, a| {
+            if closed {
+                return;
+            }
+            if a[GRIPPER_ACTION] < -0.5 {
+                closed = true;
+                closes += 1;
+                return;
+            }
+            let z = env.sim.robot.ee_pos(&env.sim.data)[2];
+            if z < reach + 0.001 {
+                pressing.push(format!("seed {seed} step {}: ee z {z:.4}, palm's reach {reach:.4}", env.t()));
+            }
+        });
+    }
+    println!("{closes} closes, {} steps at the bottle's top before the close", pressing.len());
+    assert!(closes >= 20, "only {closes} of 24 bottle moves closed the gripper");
+    assert!(pressing.is_empty(), "pressed on the bottle's top with the fingers open: {pressing:#?}");
 }
 
 /// A drawer pull ends when the drawer is at its open end stop, a push when it is at its closed

@@ -2,7 +2,7 @@
 //! unhelpful behaviour (prior data, never touching the target object), and `take_target` (the
 //! task data).
 
-use super::motion::{self, gauss, mv, put_down, uniform, vertical, Goal, Grip, Point};
+use super::motion::{self, dist3, gauss, mv, put_down, uniform, vertical, Goal, Grip, Point};
 use super::pick_place::{randomised_grasp, tray_drop};
 use super::{body, numeric, site, Check, Options};
 use crate::env::Environment;
@@ -86,7 +86,7 @@ fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) -> Vec
     let speed = uniform(rng, 0.5, 0.8) * pace;
     let mut goals = vec![
         mv(Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(APPROACH_Z) }, ALONG_X, Grip::Close, APPROACH_WITHIN, 16),
-        Goal::Move { to: Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(depth) }, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 10, speed: 0.7 },
+        Goal::Move { to: Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(depth) }, yaw: ALONG_X, grip: Grip::Close, within: reach, floor: f64::NEG_INFINITY, limit: 10, speed: 0.7 },
         Goal::Slide { dy, yaw: ALONG_X, grip: Grip::Close, until, limit, speed, reverse },
     ];
     if stroke == Stroke::Push {
@@ -108,7 +108,7 @@ fn push_top_closed(env: &Environment, rng: &mut ChaCha8Rng) -> Vec<Goal> {
     let above = Point::Site { site: push, offset: [jx, -0.03, 0.04], z: None };
     vec![
         mv(above, ALONG_X, Grip::Close, 0.02, 16),
-        Goal::Move { to: front, yaw: ALONG_X, grip: Grip::Close, within: reach, limit: 8, speed: 0.7 },
+        Goal::Move { to: front, yaw: ALONG_X, grip: Grip::Close, within: reach, floor: f64::NEG_INFINITY, limit: 8, speed: 0.7 },
         // The fingers start 3 cm in front of the drawer face.
         Goal::Slide { dy: SLIDE + 0.03, yaw: ALONG_X, grip: Grip::Close, until, limit: 14, speed, reverse: 0.0 },
         mv(Point::Anchor { offset: [0.0, -0.04, 0.03], z: None }, ALONG_X, Grip::Close, 0.02, 6),
@@ -174,8 +174,18 @@ pub fn move_obstruction(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) ->
     let lo: [f64; 2] = numeric(env, "obstruction_parked_low");
     let hi: [f64; 2] = numeric(env, "obstruction_parked_high");
     let mut g = randomised_grasp(rng, bottle, ALONG_X, 0.06, 0.16);
-    // The bottle is 10 cm tall: grasp its upper half, 6–8.5 cm up (ee), approach from higher.
-    g.grasp_z = gauss(rng, 0.07, 0.008, 0.055, 0.085);
+    // The bottle (10 cm) is taller than the pads reach above the end-effector, so the palm meets
+    // its top first: the end-effector gets no lower than `reach` (7.5 cm standing). Close just
+    // above it, the pads over the bottle's upper 3–4 cm, and at the latest 2 mm above it (a fast
+    // descent overshoots the close window). To version 14 the approach aimed at 5.5–8.5 cm and
+    // closed within 0.4–2.5 cm of that, so one move in six pressed on the top until the
+    // approach's step limit and then closed: at the same state the data mostly did not close,
+    // and COG's actor pressed there from blocked 2 (results/README.md, session 20).
+    let ee_to_palm = dist3(env.sim.data.site_xpos(env.sim.robot.ee_site()), env.sim.data.site_xpos(site(env, "palm")));
+    let reach = env.sim.data.site_xpos(site(env, "obstruction_top"))[2] - ee_to_palm;
+    g.grasp_z = reach + gauss(rng, 0.004, 0.002, 0.001, 0.008);
+    g.close_within = gauss(rng, 0.005, 0.002, 0.002, 0.009);
+    g.floor_z = reach + 0.002;
     g.above_z = uniform(rng, 0.14, 0.16);
     let mut goals = motion::grasp(&g);
     let xy = [uniform(rng, lo[0], hi[0]), uniform(rng, lo[1], hi[1])];

@@ -93,11 +93,16 @@ pub const NAMES: &[&str] = &[
 ///    (`motion::Goal::Release`, usually the step after the open), not after a fixed wait of 4: the data
 ///    mostly stayed where it also rose, and COG's actor stalled there from blocked 2 on its own
 ///    prior (results/README.md, session 19).
+/// 15: the bottle moves' grasp closes just above the height at which the palm meets the bottle's
+///    top, and wherever the descent is once the end-effector is that low (`GraspParams::floor_z`):
+///    to version 14 it aimed below that height, one move in six pressed on the top with the
+///    fingers open until the approach's step limit, and COG's actor pressed there from blocked 2
+///    (results/README.md, session 20). The bottle move's success 0.88 → 0.97.
 ///
 /// Added without a raise, as no mixture that existed draws them (the others' streams are
 /// unchanged): `drawer_open_suboptimal` and `close_top_open_bottom_suboptimal` (session 15),
 /// for priors of one condition as the original's (results/README.md).
-pub const SCRIPTS_VERSION: u32 = 14;
+pub const SCRIPTS_VERSION: u32 = 15;
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data

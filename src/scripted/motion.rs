@@ -80,9 +80,11 @@ pub enum Point {
 #[derive(Debug, Clone, Copy)]
 pub enum Goal {
     /// Proportional moves towards `to` with the fingers' opening axis at `yaw` (rad from +y);
-    /// done when within `within` m (and the yaw within tolerance) or after `limit` steps.
-    /// `speed` caps each translation action's magnitude (1 = 3 cm per step).
-    Move { to: Point, yaw: f64, grip: Grip, within: f64, limit: usize, speed: f64 },
+    /// done when within `within` m (and the yaw within tolerance), when the end-effector is no
+    /// higher than `floor` (absolute, m; `f64::NEG_INFINITY` but for a grasp's descent onto a
+    /// body it cannot get below, [`GraspParams::floor_z`]), or after `limit` steps. `speed` caps
+    /// each translation action's magnitude (1 = 3 cm per step).
+    Move { to: Point, yaw: f64, grip: Grip, within: f64, floor: f64, limit: usize, speed: f64 },
     /// Holds the end-effector where it was when the goal began, for `steps` steps.
     Wait { grip: Grip, steps: usize },
     /// Closes the gripper and holds the end-effector where the goal began until the fingers have
@@ -116,7 +118,7 @@ pub enum Goal {
 
 /// A move at full speed.
 pub fn mv(to: Point, yaw: f64, grip: Grip, within: f64, limit: usize) -> Goal {
-    Goal::Move { to, yaw, grip, within, limit, speed: 1.0 }
+    Goal::Move { to, yaw, grip, within, floor: f64::NEG_INFINITY, limit, speed: 1.0 }
 }
 
 /// A body's xy at an absolute height.
@@ -220,9 +222,9 @@ impl Plan {
                 break;
             };
             match goal {
-                Goal::Move { to, yaw, grip, within, limit, speed } => {
+                Goal::Move { to, yaw, grip, within, floor, limit, speed } => {
                     let target = resolve(env, &to, self.anchor);
-                    let reached = dist3(p, target) < within && wrap(yaw - rpy[2]).abs() < YAW_TOLERANCE;
+                    let reached = (dist3(p, target) < within && wrap(yaw - rpy[2]).abs() < YAW_TOLERANCE) || p[2] <= floor;
                     if reached || self.t >= limit {
                         self.advance(env);
                         continue;
@@ -409,7 +411,8 @@ pub fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
 /// Top-down grasp of `body`: above it at `above_z`, descend to `grasp_z` (ee height) aiming at
 /// its centre plus `aim` (xy error), close when within `close_within`, hold still until the
 /// fingers have stopped closing ([`Goal::Squeeze`]), lift to `lift_z`. `yaw` is the fingers'
-/// opening axis.
+/// opening axis. `floor_z`: close, wherever the descent is, once the end-effector is this low
+/// (a body taller than the pads stops the palm; `f64::NEG_INFINITY` for the others).
 pub struct GraspParams {
     pub body: usize,
     pub yaw: f64,
@@ -417,6 +420,7 @@ pub struct GraspParams {
     pub above_z: f64,
     pub grasp_z: f64,
     pub close_within: f64,
+    pub floor_z: f64,
     pub lift_z: f64,
 }
 
@@ -428,7 +432,7 @@ pub const RELEASE_LIMIT: usize = 6;
 pub fn grasp(g: &GraspParams) -> Vec<Goal> {
     vec![
         mv(above_body(g.body, g.aim, g.above_z), g.yaw, Grip::Open, 0.02, 14),
-        Goal::Move { to: above_body(g.body, g.aim, g.grasp_z), yaw: g.yaw, grip: Grip::Open, within: g.close_within, limit: 10, speed: 0.6 },
+        Goal::Move { to: above_body(g.body, g.aim, g.grasp_z), yaw: g.yaw, grip: Grip::Open, within: g.close_within, floor: g.floor_z, limit: 10, speed: 0.6 },
         Goal::Squeeze { limit: SQUEEZE_LIMIT },
         mv(vertical(g.lift_z), g.yaw, Grip::Close, 0.02, 8),
     ]

@@ -20,6 +20,7 @@ pub(crate) fn randomised_grasp(rng: &mut ChaCha8Rng, body: usize, yaw: f64, low_
         above_z: uniform(rng, 0.09, 0.12),
         grasp_z: low_z + gauss(rng, 0.0, 0.01, -0.03, 0.03).abs(),
         close_within: gauss(rng, 0.012, 0.005, 0.004, 0.025),
+        floor_z: f64::NEG_INFINITY,
         lift_z,
     }
 }
