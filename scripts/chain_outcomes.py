@@ -60,8 +60,11 @@ def main(root):
         if float(rows[-1]["success"]) < 0.5:
             tail = rows[-21:][1:]  # the steps tail_speed measures
             command = sum(sum(float(r[f"a{i}"]) ** 2 for i in range(3)) ** 0.5 for r in tail) / max(len(tail), 1)
+            grip = sum(float(r["a6"]) for r in tail) / max(len(tail), 1)
+            end = rows[-1]
+            to_bottle = ((float(end["s_ee_x"]) - float(end["s_obstruction_x"])) ** 2 + (float(end["s_ee_y"]) - float(end["s_obstruction_y"])) ** 2) ** 0.5
             group = reached[-1] if reached else "none"
-            unsolved.setdefault(group, []).append((tail_speed(rows), command, float(rows[-1]["s_ee_z"]), float(rows[-1]["s_gripper_open"])))
+            unsolved.setdefault(group, []).append((tail_speed(rows), command, float(end["s_ee_z"]), float(end["s_gripper_open"]), grip, to_bottle))
         cells = "  ".join(f"{str(steps[m]) if steps[m] is not None else '-':>14}" for m, _ in MILESTONES)
         print(f"{ep['episode']:>7}  {ep['condition']:<17}  {cells}  {ep['success_at_end']:>13}")
     print("\nlast milestone reached (after step 1): " + ", ".join(f"{m} {n}" for m, n in last_reached.most_common()))
@@ -70,12 +73,12 @@ def main(root):
         closed = sum(1 for _, g in stalls if g < 0.5)
         print(f"grasped the bottle, never cleared it: {len(stalls)} episodes; end-effector speed over their last 20 steps {speed:.4f} m/step; gripper still closed at the end in {closed}")
     if unsolved:
-        print("\nnot solved at the end, by last milestone: episodes, over the last 20 steps mean end-effector speed (m/step) and command length |a0..a2|, at the end mean end-effector height (m) and gripper open")
+        print("\nnot solved at the end, by last milestone: episodes, over the last 20 steps mean end-effector speed (m/step), command length |a0..a2| and gripper command a6 (the latch closes below −0.5), at the end mean end-effector height (m) and xy distance to the bottle's axis (m), and gripper open")
         for group, eps in sorted(unsolved.items(), key=lambda kv: -len(kv[1])):
             n = len(eps)
             mean = lambda i: sum(e[i] for e in eps) / n
             opened = sum(1 for e in eps if e[3] > 0.5)
-            print(f"  {group:<15} {n:>4}  speed {mean(0):.4f}  command {mean(1):.2f}  height {mean(2):.3f}  gripper open in {opened}")
+            print(f"  {group:<15} {n:>4}  speed {mean(0):.4f}  command {mean(1):.2f}  gripper command {mean(4):+.2f}  height {mean(2):.3f}  to the bottle {mean(5):.3f}  gripper open in {opened}")
 
 
 if __name__ == "__main__":
