@@ -496,7 +496,7 @@ fn put_downs_rise_once_the_fingers_settle() {
 /// To scripts version 14 the approach aimed 5.5–8.5 cm up, below that height (7.5 cm), and one
 /// move in six pressed on the top with the fingers open until the approach's step limit ended it:
 /// of the blocked-2 prior's steps with the fingers open around the standing bottle and the
-/// end-effector that low, 247 closed and 329 did not (results/README.md, session 20), and COG's
+/// end-effector that low, 247 of 599 closed (results/README.md, session 20), and COG's
 /// actor pressed there. (Version 14 here: 24 such steps in 7 of 24 moves.)
 #[test]
 fn bottle_grasps_close_before_the_palm_meets_its_top() {
