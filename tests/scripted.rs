@@ -501,17 +501,15 @@ fn put_downs_rise_once_the_fingers_settle() {
 #[test]
 fn bottle_grasps_close_before_the_palm_meets_its_top() {
     use cog::env::GRIPPER_ACTION;
+    use cog::scripted::motion::dist3;
     let (spec, mut env, mut policy) = script_env("move_obstruction");
     let (mut closes, mut pressing) = (0usize, Vec::new());
     for seed in 42_000..42_024u64 {
         env.reset(spec.conditions[0], seed).unwrap();
         let palm = env.sim.model.site("palm").unwrap();
         let top = env.sim.model.site("obstruction_top").unwrap();
-        let reach = {
-            let d = &env.sim.data;
-            let (e, p) = (d.site_xpos(env.sim.robot.ee_site()), d.site_xpos(palm));
-            d.site_xpos(top)[2] - ((e[0] - p[0]).powi(2) + (e[1] - p[1]).powi(2) + (e[2] - p[2]).powi(2)).sqrt()
-        };
+        let d = &env.sim.data;
+        let reach = d.site_xpos(top)[2] - dist3(d.site_xpos(env.sim.robot.ee_site()), d.site_xpos(palm));
         let mut closed = false;
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
         run_script_observing(&mut env, policy.as_mut(), &mut rng, |env, a| {
