@@ -11,8 +11,10 @@ A stall is reported for the episodes that grasped the bottle and never cleared i
 end-effector speed over their last 20 steps (m per step). Last, the episodes not solved at the end,
 grouped by the last milestone they reached: over their last 20 steps the mean end-effector speed
 and the mean length of the translation command (a0-a2), and at the end the end-effector's height
-and the gripper's state: a policy pressing against something commands a long translation and does
-not move; one parked at rest commands nothing. Reads DIR/episodes.csv and DIR/episode_*/steps.csv
+and the gripper's state, and whether a distractor (an object only the prior's distractor skills
+handle) was ever grasped and how far the end-effector ends from the nearest: a policy pressing
+against something commands a long translation and does not move; one parked at rest commands
+nothing; one that took up a distractor skill ends at a distractor. Reads DIR/episodes.csv and DIR/episode_*/steps.csv
 (standard library only).
 """
 import csv
@@ -63,8 +65,10 @@ def main(root):
             grip = sum(float(r["a6"]) for r in tail) / max(len(tail), 1)
             end = rows[-1]
             to_bottle = ((float(end["s_ee_x"]) - float(end["s_obstruction_x"])) ** 2 + (float(end["s_ee_y"]) - float(end["s_obstruction_y"])) ** 2) ** 0.5
+            to_distractor = min(((float(end["s_ee_x"]) - float(end[f"s_distractor_{i}_x"])) ** 2 + (float(end["s_ee_y"]) - float(end[f"s_distractor_{i}_y"])) ** 2) ** 0.5 for i in (0, 1))
+            took_distractor = first(rows, "distractor_grasped") is not None
             group = reached[-1] if reached else "none"
-            unsolved.setdefault(group, []).append((tail_speed(rows), command, float(end["s_ee_z"]), float(end["s_gripper_open"]), grip, to_bottle))
+            unsolved.setdefault(group, []).append((tail_speed(rows), command, float(end["s_ee_z"]), float(end["s_gripper_open"]), grip, to_bottle, to_distractor, took_distractor))
         cells = "  ".join(f"{str(steps[m]) if steps[m] is not None else '-':>14}" for m, _ in MILESTONES)
         print(f"{ep['episode']:>7}  {ep['condition']:<17}  {cells}  {ep['success_at_end']:>13}")
     print("\nlast milestone reached (after step 1): " + ", ".join(f"{m} {n}" for m, n in last_reached.most_common()))
@@ -79,6 +83,8 @@ def main(root):
             mean = lambda i: sum(e[i] for e in eps) / n
             opened = sum(1 for e in eps if e[3] > 0.5)
             print(f"  {group:<15} {n:>4}  speed {mean(0):.4f}  command {mean(1):.2f}  gripper command {mean(4):+.2f}  height {mean(2):.3f}  to the bottle {mean(5):.3f}  gripper open in {opened}")
+            took = sum(1 for e in eps if e[7])
+            print(f"  {'':<15} {'':>4}  distractors: grasped one in {took}; at the end xy distance to the nearest {mean(6):.3f}")
 
 
 if __name__ == "__main__":
