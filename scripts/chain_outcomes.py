@@ -14,8 +14,8 @@ and the mean length of the translation command (a0-a2), and at the end the end-e
 and the gripper's state, and whether a distractor (an object only the prior's distractor skills
 handle) was ever grasped and how far the end-effector ends from the nearest: a policy pressing
 against something commands a long translation and does not move; one parked at rest commands
-nothing; one that took up a distractor skill ends at a distractor. Reads DIR/episodes.csv and DIR/episode_*/steps.csv
-(standard library only).
+nothing; one that took up a distractor skill ends at a distractor. Reads DIR/episodes.csv and
+DIR/episode_*/steps.csv (standard library only).
 """
 import csv
 import sys
