@@ -43,6 +43,11 @@ def tail_speed(rows):
     return sum(d) / max(len(d), 1)
 
 
+def xy_distance(row, body):
+    """Horizontal distance (m) from the end-effector to `body` (an observation prefix) in one step's row."""
+    return ((float(row["s_ee_x"]) - float(row[f"s_{body}_x"])) ** 2 + (float(row["s_ee_y"]) - float(row[f"s_{body}_y"])) ** 2) ** 0.5
+
+
 def main(root):
     root = Path(root)
     episodes = list(csv.DictReader(open(root / "episodes.csv")))
@@ -64,8 +69,8 @@ def main(root):
             command = sum(sum(float(r[f"a{i}"]) ** 2 for i in range(3)) ** 0.5 for r in tail) / max(len(tail), 1)
             grip = sum(float(r["a6"]) for r in tail) / max(len(tail), 1)
             end = rows[-1]
-            to_bottle = ((float(end["s_ee_x"]) - float(end["s_obstruction_x"])) ** 2 + (float(end["s_ee_y"]) - float(end["s_obstruction_y"])) ** 2) ** 0.5
-            to_distractor = min(((float(end["s_ee_x"]) - float(end[f"s_distractor_{i}_x"])) ** 2 + (float(end["s_ee_y"]) - float(end[f"s_distractor_{i}_y"])) ** 2) ** 0.5 for i in (0, 1))
+            to_bottle = xy_distance(end, "obstruction")
+            to_distractor = min(xy_distance(end, f"distractor_{i}") for i in (0, 1))
             took_distractor = first(rows, "distractor_grasped") is not None
             group = reached[-1] if reached else "none"
             unsolved.setdefault(group, []).append((tail_speed(rows), command, float(end["s_ee_z"]), float(end["s_gripper_open"]), grip, to_bottle, to_distractor, took_distractor))
