@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""How a method's 10-episode evaluations swing late in training, and whether the novel drawer
-conditions swing with the training condition: per cell, each condition's evaluations from step
-FROM on; pooled over the cells, the correlation of the open-drawer rate with the closed-drawer,
-blocked-1 and blocked-2 rates, and the closed-drawer rate when the open-drawer rate is low or high.
+"""How a method's 10-episode evaluations swing late in training, and whether the novel conditions
+swing with the training condition: per cell, each condition's evaluations from step FROM on; pooled
+over the cells, the correlation of the training condition's rate (the open drawer; pick-place's
+object in the gripper) with each novel condition's, and the novel conditions' means when the
+training condition's rate is low or high.
 
     python3 scripts/curve_swings.py [--method cog] [--from 40000] results/table1-state/drawer_v9_cog_bc/results.json ...
 
@@ -12,7 +13,11 @@ import argparse
 import json
 import math
 
-CONDS = ["open_drawer", "closed_drawer", "blocked_top_open", "blocked_obstacle"]
+# Per task: the training condition first, then the novel ones with their short names.
+TASKS = [
+    [("open_drawer", "open"), ("closed_drawer", "closed"), ("blocked_top_open", "blocked 1"), ("blocked_obstacle", "blocked 2")],
+    [("object_in_gripper", "gripper"), ("object_on_table", "table")],
+]
 
 
 def corr(a, b):
@@ -28,25 +33,30 @@ def main():
     ap.add_argument("--from", dest="start", type=int, default=40000)
     ap.add_argument("results", nargs="+")
     args = ap.parse_args()
-    pooled = {c: [] for c in CONDS}
+    pooled = {}
     for path in args.results:
         cells = [c for c in json.load(open(path))["cells"] if c["method"] == args.method]
         for c in cells:
             pts = [p for p in c["curve"] if p["step"] >= args.start]
             print(f"{path} {args.method}-s{c['seed']}")
             # A run evaluated from some of the conditions only ([eval] conditions) has only those.
-            for cond in [k for k in CONDS if pts and k in pts[0]["success"]]:
+            known = [k for task in TASKS for k, _ in task]
+            for cond in [k for k in known if pts and k in pts[0]["success"]]:
                 v = [p["success"][cond] for p in pts]
-                pooled[cond] += v
+                pooled.setdefault(cond, []).extend(v)
                 print(f"  {cond:<17} mean {sum(v) / len(v):.2f}  [{' '.join(f'{x:.1f}' for x in v)}]")
-    o, cl, b1, b2 = (pooled[c] for c in CONDS)
+    task = next((t for t in TASKS if t[0][0] in pooled), None)
+    if task is None:
+        raise SystemExit(f"no evaluations from step {args.start} on for method {args.method}")
+    (train, tname), novel = task[0], task[1:]
+    o = pooled[train]
     print(f"pooled: {len(o)} evaluations from step {args.start}")
-    pairs = [(name, v) for name, v in [("closed", cl), ("blocked 1", b1), ("blocked 2", b2)] if len(v) == len(o)]
-    corrs = [f"corr(open, {n}) {corr(o, v):.2f}" for n, v in pairs]
-    if len(cl) == len(b1) == len(o):
-        corrs.append(f"corr(closed, blocked 1) {corr(cl, b1):.2f}")
+    pairs = [(name, pooled[k]) for k, name in novel if len(pooled.get(k, [])) == len(o)]
+    corrs = [f"corr({tname}, {n}) {corr(o, v):.2f}" for n, v in pairs]
+    if train == "open_drawer" and len(pairs) >= 2 and pairs[0][0] == "closed" and pairs[1][0] == "blocked 1":
+        corrs.append(f"corr(closed, blocked 1) {corr(pairs[0][1], pairs[1][1]):.2f}")
     print("  " + "   ".join(corrs))
-    for name, keep in [("open < 0.5", lambda x: x < 0.5), ("open >= 0.8", lambda x: x >= 0.8)]:
+    for name, keep in [(f"{tname} < 0.5", lambda x: x < 0.5), (f"{tname} >= 0.8", lambda x: x >= 0.8)]:
         sel = [i for i, x in enumerate(o) if keep(x)]
         if sel:
             means = ", ".join(f"{n} mean {sum(v[i] for i in sel) / len(sel):.2f}" for n, v in pairs)
