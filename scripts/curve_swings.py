@@ -13,11 +13,9 @@ import argparse
 import json
 import math
 
-# Per task: the training condition first, then the novel ones with their short names.
-TASKS = [
-    [("open_drawer", "open"), ("closed_drawer", "closed"), ("blocked_top_open", "blocked 1"), ("blocked_obstacle", "blocked 2")],
-    [("object_in_gripper", "gripper"), ("object_on_table", "table")],
-]
+# Short names for the pooled lines; any other condition is named by its key.
+SHORT = {"open_drawer": "open", "closed_drawer": "closed", "blocked_top_open": "blocked 1", "blocked_obstacle": "blocked 2",
+         "object_in_gripper": "gripper", "object_on_table": "table"}
 
 
 def corr(a, b):
@@ -35,26 +33,27 @@ def main():
     args = ap.parse_args()
     pooled = {}
     for path in args.results:
-        cells = [c for c in json.load(open(path))["cells"] if c["method"] == args.method]
+        res = json.load(open(path))
+        cells = [c for c in res["cells"] if c["method"] == args.method]
         for c in cells:
             pts = [p for p in c["curve"] if p["step"] >= args.start]
             print(f"{path} {args.method}-s{c['seed']}")
             # A run evaluated from some of the conditions only ([eval] conditions) has only those.
-            known = [k for task in TASKS for k, _ in task]
-            for cond in [k for k in known if pts and k in pts[0]["success"]]:
+            for cond in [k for k in res["conditions"] if pts and k in pts[0]["success"]]:
                 v = [p["success"][cond] for p in pts]
                 pooled.setdefault(cond, []).extend(v)
                 print(f"  {cond:<17} mean {sum(v) / len(v):.2f}  [{' '.join(f'{x:.1f}' for x in v)}]")
-    task = next((t for t in TASKS if t[0][0] in pooled), None)
-    if task is None:
+    if not pooled:
         raise SystemExit(f"no evaluations from step {args.start} on for method {args.method}")
-    (train, tname), novel = task[0], task[1:]
-    o = pooled[train]
+    # The training condition is the first (results.json lists it first, as the report reads it).
+    train, *novel = pooled
+    o, tname = pooled[train], SHORT.get(train, train)
     print(f"pooled: {len(o)} evaluations from step {args.start}")
-    pairs = [(name, pooled[k]) for k, name in novel if len(pooled.get(k, [])) == len(o)]
+    pairs = [(SHORT.get(k, k), pooled[k]) for k in novel if len(pooled[k]) == len(o)]
     corrs = [f"corr({tname}, {n}) {corr(o, v):.2f}" for n, v in pairs]
-    if train == "open_drawer" and len(pairs) >= 2 and pairs[0][0] == "closed" and pairs[1][0] == "blocked 1":
-        corrs.append(f"corr(closed, blocked 1) {corr(pairs[0][1], pairs[1][1]):.2f}")
+    cl, b1 = pooled.get("closed_drawer"), pooled.get("blocked_top_open")
+    if cl is not None and b1 is not None and len(cl) == len(b1) == len(o):
+        corrs.append(f"corr(closed, blocked 1) {corr(cl, b1):.2f}")
     print("  " + "   ".join(corrs))
     for name, keep in [(f"{tname} < 0.5", lambda x: x < 0.5), (f"{tname} >= 0.8", lambda x: x >= 0.8)]:
         sel = [i for i, x in enumerate(o) if keep(x)]
