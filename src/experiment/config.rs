@@ -191,8 +191,14 @@ pub struct ExperimentConfig {
     pub seeds: Vec<u64>,
     #[serde(default)]
     pub device: DeviceChoice,
-    /// Cells trained at once, one torch thread each (default: the number of cores).
+    /// Cells trained at once (default: the number of cores).
     pub workers: Option<usize>,
+    /// Torch threads per cell (default 1; `workers × threads` should not exceed the cores). More
+    /// than one pays for one cell alone on a machine, such as a pixel run. On CPU the numbers
+    /// depend on it (libtorch splits its reductions by thread), so above 1 it is part of the
+    /// settings hash; same config, same seed, same `threads` → the same curve.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threads: Option<usize>,
     /// Output folder (default: runs/NAME, relative to the working directory).
     pub output: Option<PathBuf>,
     pub data: DataConfig,
@@ -245,6 +251,9 @@ fn settings_hash_at(config: &ExperimentConfig, scripts_version: u32, format_vers
     c.seeds.clear();
     c.workers = None;
     c.data.workers = None;
+    if c.threads == Some(1) {
+        c.threads = None;
+    }
     c.eval.rollouts = 0;
     c.eval.rollout_size = 0;
     let canonical = serde_json::to_string(&c).map_err(|e| anyhow!("cannot serialise the settings: {e}"))?;
@@ -306,6 +315,9 @@ impl Loaded {
         }
         if c.episode_len == Some(0) {
             bail!("episode_len: must be at least 1");
+        }
+        if c.threads == Some(0) {
+            bail!("threads: must be at least 1 (torch threads per cell)");
         }
         if c.workers == Some(0) || c.data.workers == Some(0) {
             bail!("workers: must be at least 1");
@@ -399,6 +411,11 @@ impl Loaded {
         self.config.workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
     }
 
+    /// Torch threads per cell.
+    pub fn threads(&self) -> usize {
+        self.config.threads.unwrap_or(1)
+    }
+
     pub fn checkpoint_every(&self) -> u64 {
         self.config.training.checkpoint_every.unwrap_or(self.config.eval.every)
     }
@@ -451,5 +468,21 @@ mod tests {
         assert_eq!(settings_hash_at(&other, 12, 2).unwrap(), h(12, 2));
         other.data.prior.seed += 1;
         assert_ne!(settings_hash_at(&other, 12, 2).unwrap(), h(12, 2));
+    }
+
+    /// `threads`: 1 is the default (the same cells), more is other settings (CPU numbers depend
+    /// on it), 0 is refused with the key named.
+    #[test]
+    fn threads_per_cell() {
+        let with = |line: &str| Loaded::from_text(&QUICKSTART.replacen("device = ", &format!("{line}\ndevice = "), 1), Path::new("q.toml"));
+        let base = Loaded::from_text(QUICKSTART, Path::new("q.toml")).unwrap();
+        assert_eq!(base.threads(), 1);
+        let one = with("threads = 1").unwrap();
+        assert_eq!((one.threads(), &one.settings_hash), (1, &base.settings_hash));
+        let two = with("threads = 2").unwrap();
+        assert_eq!(two.threads(), 2);
+        assert_ne!(two.settings_hash, base.settings_hash);
+        let err = with("threads = 0").unwrap_err().to_string();
+        assert!(err.starts_with("q.toml: threads: must be at least 1"), "{err}");
     }
 }

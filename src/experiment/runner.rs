@@ -570,7 +570,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     }
     write_atomic(&out.join("config.toml"), loaded.text.as_bytes())?;
     let start = Instant::now();
-    crate::device::set_torch_threads(1);
+    crate::device::set_torch_threads(loaded.threads());
     let prior = ensure_dataset(loaded, DataKind::Prior, &out, opts.progress)?;
     let task = ensure_dataset(loaded, DataKind::Task, &out, opts.progress)?;
     let conditions = loaded.conditions();
@@ -593,6 +593,8 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
         for _ in 0..loaded.workers().min(todo.len().max(1)) {
             s.spawn(|| {
                 crate::learn::flush_denormals();
+                // In each worker too: with OpenMP the count is the calling thread's.
+                crate::device::set_torch_threads(loaded.threads());
                 loop {
                     if failure.lock().unwrap().is_some() {
                         break;
