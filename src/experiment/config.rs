@@ -194,9 +194,10 @@ pub struct ExperimentConfig {
     /// Cells trained at once (default: the number of cores).
     pub workers: Option<usize>,
     /// Torch threads per cell (default 1; `workers × threads` should not exceed the cores). More
-    /// than one pays for one cell alone on a machine, such as a pixel run. On CPU the numbers
-    /// depend on it (libtorch splits its reductions by thread), so above 1 it is part of the
-    /// settings hash; same config, same seed, same `threads` → the same curve.
+    /// than one pays for one cell alone on a machine, such as a pixel run. libtorch does not
+    /// promise the same CPU numbers at another thread count (a short state COG cell came out
+    /// byte-identical at 1 and 2; the image network was not compared), so above 1 it is part of
+    /// the settings hash.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub threads: Option<usize>,
     /// Output folder (default: runs/NAME, relative to the working directory).

@@ -593,7 +593,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
         for _ in 0..loaded.workers().min(todo.len().max(1)) {
             s.spawn(|| {
                 crate::learn::flush_denormals();
-                // In each worker too: with OpenMP the count is the calling thread's.
+                // In each worker as well: OpenMP's thread count is a per-thread setting.
                 crate::device::set_torch_threads(loaded.threads());
                 loop {
                     if failure.lock().unwrap().is_some() {
