@@ -471,8 +471,8 @@ mod tests {
         assert_ne!(settings_hash_at(&other, 12, 2).unwrap(), h(12, 2));
     }
 
-    /// `threads`: 1 is the default (the same cells), more is other settings (CPU numbers depend
-    /// on it), 0 is refused with the key named.
+    /// `threads`: 1 is the default (the same cells), more is other settings (CPU numbers may
+    /// depend on it), 0 is refused with the key named.
     #[test]
     fn threads_per_cell() {
         let with = |line: &str| Loaded::from_text(&QUICKSTART.replacen("device = ", &format!("{line}\ndevice = "), 1), Path::new("q.toml"));
