@@ -22,8 +22,10 @@ use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
 use std::sync::Mutex;
-use std::time::Instant;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 use tch::{Device, Tensor};
 
 pub struct RunOptions {
@@ -535,6 +537,60 @@ fn code_version() -> String {
     }
 }
 
+/// The wall time of an experiment over every run that made it: the seconds `wall_seconds.txt`
+/// holds from earlier runs plus this run's, rewritten every `period` while the run goes (and when
+/// it ends, or returns an error), so that a run stopped midway keeps all but the last period.
+struct WallClock {
+    file: PathBuf,
+    earlier: f64,
+    start: Instant,
+    stop: Option<mpsc::Sender<()>>,
+    ticker: Option<JoinHandle<()>>,
+}
+
+impl WallClock {
+    fn start(file: PathBuf, period: Duration) -> WallClock {
+        let earlier = std::fs::read_to_string(&file).ok().and_then(|t| t.trim().parse().ok()).unwrap_or(0.0);
+        let start = Instant::now();
+        let (stop, stopped) = mpsc::channel::<()>();
+        let f = file.clone();
+        let ticker = std::thread::spawn(move || {
+            while let Err(RecvTimeoutError::Timeout) = stopped.recv_timeout(period) {
+                let _ = write_wall(&f, earlier + start.elapsed().as_secs_f64());
+            }
+        });
+        WallClock { file, earlier, start, stop: Some(stop), ticker: Some(ticker) }
+    }
+
+    /// Stops the ticker and writes the total; returns it in seconds.
+    fn finish(mut self) -> Result<f64> {
+        self.stop_ticker();
+        let total = self.earlier + self.start.elapsed().as_secs_f64();
+        write_wall(&self.file, total)?;
+        Ok(total)
+    }
+
+    fn stop_ticker(&mut self) {
+        self.stop.take();
+        if let Some(t) = self.ticker.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for WallClock {
+    fn drop(&mut self) {
+        if self.ticker.is_some() {
+            self.stop_ticker();
+            let _ = write_wall(&self.file, self.earlier + self.start.elapsed().as_secs_f64());
+        }
+    }
+}
+
+fn write_wall(file: &Path, seconds: f64) -> Result<()> {
+    write_atomic(file, format!("{seconds:.1}\n").as_bytes())
+}
+
 /// Runs (or resumes) an experiment; returns the output folder.
 pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     let cfg = &loaded.config;
@@ -569,7 +625,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
         }
     }
     write_atomic(&out.join("config.toml"), loaded.text.as_bytes())?;
-    let start = Instant::now();
+    let wall = WallClock::start(out.join("wall_seconds.txt"), Duration::from_secs(30));
     crate::device::set_torch_threads(loaded.threads());
     let prior = ensure_dataset(loaded, DataKind::Prior, &out, opts.progress)?;
     let task = ensure_dataset(loaded, DataKind::Task, &out, opts.progress)?;
@@ -638,11 +694,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
             }
         }
     }
-    // Wall time of the experiment: this run plus the earlier runs it resumed.
-    let wall_file = out.join("wall_seconds.txt");
-    let earlier: f64 = std::fs::read_to_string(&wall_file).ok().and_then(|t| t.trim().parse().ok()).unwrap_or(0.0);
-    let total_wall = earlier + start.elapsed().as_secs_f64();
-    write_atomic(&wall_file, format!("{total_wall:.1}\n").as_bytes())?;
+    let total_wall = wall.finish()?;
     let results = Results {
         name: cfg.name.clone(),
         task: cfg.task.name().into(),
@@ -912,4 +964,35 @@ fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset, na
         s.push('\n');
     }
     Ok(Some(s))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seconds(file: &Path) -> f64 {
+        std::fs::read_to_string(file).unwrap().trim().parse().unwrap()
+    }
+
+    #[test]
+    fn wall_time_is_on_disk_while_a_run_goes_and_adds_to_earlier_runs() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("wall_seconds.txt");
+        std::fs::write(&file, "100.0\n").unwrap();
+        let clock = WallClock::start(file.clone(), Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(250));
+        // Before the run ends: a run killed now keeps its time.
+        let during = seconds(&file);
+        assert!(during >= 100.1 && during < 160.0, "{during}");
+        let total = clock.finish().unwrap();
+        assert!(total >= 100.25 && total + 0.051 >= during, "{total} after {during}");
+        assert!((seconds(&file) - total).abs() < 0.051, "{} against {total}", seconds(&file));
+        // A run that returns early (an error) writes its time as it goes out of scope.
+        let before = seconds(&file);
+        let clock = WallClock::start(file.clone(), Duration::from_secs(3600));
+        std::thread::sleep(Duration::from_millis(150));
+        drop(clock);
+        let after = seconds(&file);
+        assert!(after >= before + 0.099, "{after} after {before}");
+    }
 }
