@@ -116,6 +116,24 @@ fn a_tiny_experiment_runs_end_to_end() {
         .unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success() && text.contains("success rate") && text.contains("/2 trials"), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    // --stochastic samples the actions from a stream seeded by --seed: the same seed gives the
+    // same episodes, and they are not the mode's.
+    let steps = |name: &str, extra: &[&str]| {
+        let dir = out.join(name);
+        let mut args = vec!["eval", "--checkpoint", policy.to_str().unwrap(), "--task", "pick_place", "--condition", "object_in_gripper",
+            "--trials", "1", "--seed", "3", "--rollouts", dir.to_str().unwrap(), "--rollout-episodes", "1"];
+        args.extend_from_slice(extra);
+        let o = Command::new(env!("CARGO_BIN_EXE_cog")).args(&args).output().unwrap();
+        let text = String::from_utf8_lossy(&o.stdout).to_string();
+        assert!(o.status.success(), "{text}{}", String::from_utf8_lossy(&o.stderr));
+        (text, std::fs::read_to_string(dir.join("episode_000/steps.csv")).unwrap())
+    };
+    let (det, det_steps) = steps("eval_mode", &[]);
+    let (sto, sto_steps) = steps("eval_sampled", &["--stochastic"]);
+    let (_, sto_again) = steps("eval_sampled_again", &["--stochastic"]);
+    assert!(det.contains("deterministic actions") && sto.contains("sampled actions"), "{det}{sto}");
+    assert_eq!(sto_steps, sto_again, "the same seed must give the same sampled episode");
+    assert_ne!(sto_steps, det_steps, "sampled actions must differ from the mode's");
     let o = Command::new(env!("CARGO_BIN_EXE_cog"))
         .args(["eval", "--checkpoint", policy.to_str().unwrap(), "--task", "pick_place", "--condition", "in_tray"])
         .output()

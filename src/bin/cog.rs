@@ -147,6 +147,12 @@ enum Command {
         rollouts: Option<PathBuf>,
         #[arg(long, default_value_t = 2)]
         rollout_episodes: usize,
+        /// Sample each action from the policy's tanh-Gaussian (a stream seeded by --seed) instead
+        /// of taking its mode, tanh(mean). The experiment runner evaluates the mode, as the
+        /// original code did (`MakeDeterministic`); this shows how much a policy's result hangs
+        /// on a threshold its mode stops short of (results/README.md, session 25).
+        #[arg(long)]
+        stochastic: bool,
     },
     /// Print a run's learned Q along the episodes of its datasets (diagnosis of stitching).
     ///
@@ -312,7 +318,7 @@ fn rollout(task: TaskKind, condition: &str, policy: &str, episodes: usize, seed:
             if p.meta.net.is_pixels() {
                 env = Environment::new(task, ObsMode::Pixels)?;
             }
-            Box::new(LearnedActor(p))
+            Box::new(LearnedActor::deterministic(p))
         }
     };
     let opts = RolloutOptions { condition: condition.to_string(), episodes, seed, view_size: size, frames };
@@ -329,7 +335,7 @@ fn rollout(task: TaskKind, condition: &str, policy: &str, episodes: usize, seed:
 
 #[allow(clippy::too_many_arguments)]
 fn eval(checkpoint: &PathBuf, task: TaskKind, condition: &str, trials: usize, seed: u64, episode_len: Option<usize>,
-        rollouts: Option<PathBuf>, rollout_episodes: usize) -> Result<()> {
+        rollouts: Option<PathBuf>, rollout_episodes: usize, stochastic: bool) -> Result<()> {
     task.condition_index(condition)?;
     let mut policy = cog::learn::Policy::load(checkpoint).with_context(|| format!("{}: cannot load the policy", checkpoint.display()))?;
     let obs = if policy.meta.net.is_pixels() { ObsMode::Pixels } else { ObsMode::State };
@@ -341,14 +347,17 @@ fn eval(checkpoint: &PathBuf, task: TaskKind, condition: &str, trials: usize, se
         anyhow::bail!("{}: the policy reads {:?} observations, task {} has {} state numbers", checkpoint.display(), policy.meta.net.obs_shape(), task.name(), env.state_dim());
     }
     let start = std::time::Instant::now();
-    let k = evaluate(&mut env, &mut |o| act_policy(&mut policy, o), condition, trials, seed)?;
+    policy.reseed(seed);
+    let k = evaluate(&mut env, &mut |o| act_policy(&mut policy, o, !stochastic), condition, trials, seed)?;
     println!(
-        "{}: task {}, condition {condition}: success rate {:.3} ({k}/{trials} trials, seed {seed}, {:.1} s)",
-        checkpoint.display(), task.name(), k as f64 / trials as f64, start.elapsed().as_secs_f64()
+        "{}: task {}, condition {condition}: success rate {:.3} ({k}/{trials} trials, seed {seed}, {} actions, {:.1} s)",
+        checkpoint.display(), task.name(), k as f64 / trials as f64, if stochastic { "sampled" } else { "deterministic" },
+        start.elapsed().as_secs_f64()
     );
     if let Some(dir) = rollouts {
         let opts = RolloutOptions { condition: condition.to_string(), episodes: rollout_episodes, seed, view_size: 256, frames: true };
-        cog::rollout::record(&mut env, &mut LearnedActor(policy), &opts, &dir)?;
+        policy.reseed(seed);
+        cog::rollout::record(&mut env, &mut LearnedActor { policy, deterministic: !stochastic }, &opts, &dir)?;
         println!("wrote {rollout_episodes} rollouts under {}", dir.display());
     }
     Ok(())
@@ -456,8 +465,8 @@ fn main() -> ExitCode {
             print!("{}", cog::experiment::runner::q_profile(&loaded, m, seed, skill.as_deref())?);
             Ok(())
         })(),
-        Command::Eval { checkpoint, task, condition, trials, seed, episode_len, rollouts, rollout_episodes } => {
-            eval(&checkpoint, task, &condition, trials, seed, episode_len, rollouts, rollout_episodes)
+        Command::Eval { checkpoint, task, condition, trials, seed, episode_len, rollouts, rollout_episodes, stochastic } => {
+            eval(&checkpoint, task, &condition, trials, seed, episode_len, rollouts, rollout_episodes, stochastic)
         }
         Command::Dataset(DatasetCmd::Info { file }) => Dataset::open(&file).and_then(|d| d.info()).map(|s| {
             // A closed pipe (`cog dataset info F | head`) is not an error worth a panic.

@@ -296,24 +296,35 @@ pub fn evaluate(env: &mut Environment, act: &mut dyn FnMut(&Observation) -> Resu
     Ok(successes)
 }
 
-/// A saved policy (`policy.pt`) as a rollout actor and evaluation policy.
-pub struct LearnedActor(pub crate::learn::Policy);
+/// A saved policy (`policy.pt`) as a rollout actor and evaluation policy: its mode, tanh(mean),
+/// when `deterministic` (the runner's evaluation, as the original's `MakeDeterministic`), else a
+/// sample of its tanh-Gaussian from the policy's seeded stream ([`crate::learn::Policy::reseed`]).
+pub struct LearnedActor {
+    pub policy: crate::learn::Policy,
+    pub deterministic: bool,
+}
+
+impl LearnedActor {
+    pub fn deterministic(policy: crate::learn::Policy) -> Self {
+        LearnedActor { policy, deterministic: true }
+    }
+}
 
 impl Actor for LearnedActor {
     fn reset(&mut self, _: &Environment, _: &mut ChaCha8Rng) -> Result<()> {
         Ok(())
     }
     fn act(&mut self, _: &Environment, obs: &Observation, _: &mut ChaCha8Rng) -> Result<Action> {
-        act_policy(&mut self.0, obs)
+        act_policy(&mut self.policy, obs, self.deterministic)
     }
 }
 
-/// The deterministic action (tanh of the mean) of a loaded policy.
-pub fn act_policy(p: &mut crate::learn::Policy, obs: &Observation) -> Result<Action> {
+/// A loaded policy's action: tanh of the mean when `deterministic`, else a sample.
+pub fn act_policy(p: &mut crate::learn::Policy, obs: &Observation, deterministic: bool) -> Result<Action> {
     if obs.image.is_empty() {
-        p.act(crate::learn::Obs::State(&obs.state), true)
+        p.act(crate::learn::Obs::State(&obs.state), deterministic)
     } else {
-        p.act(crate::learn::Obs::Pixels(&obs.image), true)
+        p.act(crate::learn::Obs::Pixels(&obs.image), deterministic)
     }
 }
 
@@ -686,7 +697,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
             for c in &conditions {
                 let dir = out.join("rollouts").join(m.name()).join(c);
                 if !dir.join("episodes.csv").exists() {
-                    let mut actor = LearnedActor(crate::learn::Policy::load(&policy)?);
+                    let mut actor = LearnedActor::deterministic(crate::learn::Policy::load(&policy)?);
                     let o = RolloutOptions { condition: c.clone(), episodes: cfg.eval.rollouts, seed: 77, view_size: cfg.eval.rollout_size, frames: true };
                     crate::rollout::record(&mut env, &mut actor, &o, &dir)?;
                 }
