@@ -25,12 +25,12 @@ THRESHOLD = 0.5  # the environment opens for a6 above +0.5 and closes below -0.5
 
 
 def data_summary(path):
-    import json
-
     import numpy as np
 
+    from prior_rows import metadata
+
     d = np.load(path)
-    layout = json.loads(bytes(d["metadata"]).decode())["observation_layout"]
+    layout = metadata(d)["observation_layout"]
     obs = d["observations"][d["obs_index"]]
     pos = obs[:, [layout.index(k) for k in ("ee_x", "ee_y", "ee_z")]]
     is_open = obs[:, layout.index("gripper_open")] > 0.5

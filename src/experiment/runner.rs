@@ -555,7 +555,7 @@ struct WallClock {
     file: PathBuf,
     earlier: f64,
     start: Instant,
-    stop: Option<mpsc::Sender<()>>,
+    stop_signal: Option<mpsc::Sender<()>>,
     ticker: Option<JoinHandle<()>>,
 }
 
@@ -570,30 +570,30 @@ impl WallClock {
                 let _ = write_wall(&f, earlier + start.elapsed().as_secs_f64());
             }
         });
-        WallClock { file, earlier, start, stop: Some(stop), ticker: Some(ticker) }
+        WallClock { file, earlier, start, stop_signal: Some(stop), ticker: Some(ticker) }
     }
 
     /// Stops the ticker and writes the total; returns it in seconds.
     fn finish(mut self) -> Result<f64> {
-        self.stop_ticker();
-        let total = self.earlier + self.start.elapsed().as_secs_f64();
-        write_wall(&self.file, total)?;
-        Ok(total)
+        self.stop()
     }
 
-    fn stop_ticker(&mut self) {
-        self.stop.take();
+    fn stop(&mut self) -> Result<f64> {
+        self.stop_signal.take();
         if let Some(t) = self.ticker.take() {
             let _ = t.join();
         }
+        let total = self.earlier + self.start.elapsed().as_secs_f64();
+        write_wall(&self.file, total)?;
+        Ok(total)
     }
 }
 
 impl Drop for WallClock {
     fn drop(&mut self) {
+        // Not yet stopped by `finish`: the run is returning an error.
         if self.ticker.is_some() {
-            self.stop_ticker();
-            let _ = write_wall(&self.file, self.earlier + self.start.elapsed().as_secs_f64());
+            let _ = self.stop();
         }
     }
 }
