@@ -76,7 +76,8 @@ fn run_in(name: &str, conditions: &[&str], n: usize, base: u64) -> Tally {
     total
 }
 
-/// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2,
+/// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2 (grasp_hold,
+/// added in session 26, draws the same grasps as grasp),
 /// scripts version 15 (versions 13–14: move_obstruction 0.88, the rest as now; version 12: drawer_open 0.79, drawer_close 0.99, close_top_open_bottom
 /// 0.76, the rest as now; version 11: grasp 0.79, pick_place 0.67, move_obstruction 0.91,
 /// grasp_distractor 0.41, pick_place_distractor 0.49, unhelpful 0.45, the rest as now; over 400
@@ -84,6 +85,7 @@ fn run_in(name: &str, conditions: &[&str], n: usize, base: u64) -> Tally {
 /// 0.85).
 const MEASURED: &[(&str, f64)] = &[
     ("grasp", 0.68),
+    ("grasp_hold", 0.68),
     ("pick_place", 0.83),
     ("place", 0.97),
     ("drawer_open", 0.92),
@@ -138,7 +140,7 @@ fn check_band(names: &[&str]) {
 
 #[test]
 fn pick_place_success_rates_stay_in_their_bands() {
-    check_band(&["grasp", "pick_place", "place"]);
+    check_band(&["grasp", "grasp_hold", "pick_place", "place"]);
 }
 
 #[test]
@@ -301,6 +303,60 @@ fn run_script_observing(env: &mut Environment, policy: &mut dyn scripted::Policy
             break;
         }
     }
+}
+
+/// `grasp_hold` (Algorithm 1 as written) ends its script lifted above where the cube lay and then
+/// holds it there for the rest of the episode; `grasp` ends at neutral, the task data's start.
+#[test]
+fn grasp_hold_holds_the_cube_where_it_lifted_it() {
+    let obj = |env: &Environment| env.sim.data.xpos(env.sim.model.body("object").unwrap());
+    let ee = |env: &Environment| env.sim.robot.ee_pos(&env.sim.data);
+    let mut ends = Vec::new();
+    for name in ["grasp_hold", "grasp"] {
+        let (_, mut env, mut policy) = script_env(name);
+        let (mut held, mut far_from_start, mut stayed) = (0, 0, 0);
+        let mut end = Vec::new();
+        for seed in 20_000..20_020u64 {
+            env.reset("object_on_table", seed).unwrap();
+            let start = obj(&env);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+            run_script_observing(&mut env, policy.as_mut(), &mut rng, |_, _| {});
+            assert!(policy.finished(), "{name} seed {seed}: the script did not end within the episode");
+            if !policy.succeeded(&env) {
+                continue;
+            }
+            held += 1;
+            let at_end = ee(&env);
+            end.push(at_end);
+            if ((at_end[0] - start[0]).powi(2) + (at_end[1] - start[1]).powi(2)).sqrt() > 0.05 {
+                far_from_start += 1;
+            }
+            // The idle hold after the script: the arm stays put and keeps the cube.
+            let mut truncated = false;
+            while !truncated {
+                let a = policy.act(&env, &mut rng);
+                truncated = env.step(&a).unwrap().truncated;
+            }
+            let e = ee(&env);
+            if ((e[0] - at_end[0]).powi(2) + (e[1] - at_end[1]).powi(2) + (e[2] - at_end[2]).powi(2)).sqrt() < 0.02 && policy.succeeded(&env) && obj(&env)[2] > 0.08 {
+                stayed += 1;
+            }
+        }
+        assert!(held >= 8, "{name}: only {held} of 20 grasps held the cube");
+        assert_eq!(stayed, held, "{name}: the arm moved or dropped the cube during the idle hold");
+        if name == "grasp_hold" {
+            assert_eq!(far_from_start, 0, "grasp_hold: {far_from_start} of {held} scripts ended more than 5 cm (xy) from where the cube lay");
+        }
+        ends.push(end);
+    }
+    // grasp's ends (neutral) lie well away from grasp_hold's (above the cube's random spots).
+    let (hold, neutral) = (&ends[0], &ends[1]);
+    let spread = |v: &[[f64; 3]]| {
+        let m = [0, 1].map(|i| v.iter().map(|p| p[i]).sum::<f64>() / v.len() as f64);
+        v.iter().map(|p| ((p[0] - m[0]).powi(2) + (p[1] - m[1]).powi(2)).sqrt()).fold(0.0, f64::max)
+    };
+    assert!(spread(neutral) < 0.03, "grasp's ends spread {:.3} m, expected all at neutral", spread(neutral));
+    assert!(spread(hold) > 0.05, "grasp_hold's ends spread only {:.3} m: not where the cubes lay", spread(hold));
 }
 
 #[test]

@@ -44,6 +44,7 @@ pub trait Policy: Send {
 /// Every policy `make` knows, pick-place first.
 pub const NAMES: &[&str] = &[
     "grasp",
+    "grasp_hold",
     "pick_place",
     "place",
     "drawer_open",
@@ -129,6 +130,7 @@ pub fn spec(name: &str) -> Result<PolicySpec> {
     };
     Ok(match name {
         "grasp" => s(PickPlace, &["object_on_table"], false),
+        "grasp_hold" => s(PickPlace, &["object_on_table"], false),
         "pick_place" => s(PickPlace, &["object_on_table"], false),
         "place" => s(PickPlace, &["object_in_gripper"], true),
         "drawer_open" => s(Drawer, &["closed_drawer"], false),
@@ -191,6 +193,7 @@ pub fn make_with(name: &str, options: Options) -> Result<Box<dyn Policy>> {
     options.validate("options.reversal")?;
     let (name, build): (&'static str, Build) = match name {
         "grasp" => ("grasp", pick_place::grasp),
+        "grasp_hold" => ("grasp_hold", pick_place::grasp_hold),
         "pick_place" => ("pick_place", pick_place::pick_place),
         "place" => ("place", pick_place::place),
         "drawer_open" => ("drawer_open", drawer::drawer_open),

@@ -1,4 +1,5 @@
-//! Pick-place scene: `grasp` (Algorithm 1), `pick_place` (Algorithm 2) and `place` (the task data).
+//! Pick-place scene: `grasp` (Algorithm 1, ending at neutral), `grasp_hold` (Algorithm 1 as
+//! written, holding where it lifted), `pick_place` (Algorithm 2) and `place` (the task data).
 
 use super::motion::{self, gauss, put_down, uniform, GraspParams, Goal, Grip};
 use super::{body, numeric, site, Check, Options};
@@ -43,6 +44,18 @@ pub fn grasp(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>
     goals.push(Goal::Neutral { grip: Grip::Close, steps: super::motion::NEUTRAL_RETURN_STEPS });
     let half: [f64; 1] = numeric(env, "object_half_height");
     (goals, Check::Held { body: object, z: half[0] + 0.05 })
+}
+
+/// The paper's Algorithm 1 as written: grasp the object on the table, lift it, and hold it where
+/// it was lifted ("action ← 0"), with no return to neutral. Its end states are then not the task
+/// data's start (as in the original, whose task data start from one saved state), and its hold
+/// is in the data when trained with `[data.prior] end_with_script = false`: the setting in which
+/// imitation cannot pass from the prior's grasp into the task's place (results/README.md,
+/// session 26). Success: as `grasp`.
+pub fn grasp_hold(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
+    let (object, g) = object_grasp(env, rng);
+    let half: [f64; 1] = numeric(env, "object_half_height");
+    (motion::grasp(&g), Check::Held { body: object, z: half[0] + 0.05 })
 }
 
 /// A drop above the tray: its centre ± `TRAY_AIM`, ee 8–12 cm high, open within N(2 cm, 1 cm).
