@@ -309,8 +309,8 @@ fn run_script_observing(env: &mut Environment, policy: &mut dyn scripted::Policy
 /// holds it there for the rest of the episode; `grasp` ends at neutral, the task data's start.
 #[test]
 fn grasp_hold_holds_the_cube_where_it_lifted_it() {
+    use cog::scripted::motion::{dist3, dist_xy, ee};
     let obj = |env: &Environment| env.sim.data.xpos(env.sim.model.body("object").unwrap());
-    let ee = |env: &Environment| env.sim.robot.ee_pos(&env.sim.data);
     let mut ends = Vec::new();
     for name in ["grasp_hold", "grasp"] {
         let (_, mut env, mut policy) = script_env(name);
@@ -328,7 +328,7 @@ fn grasp_hold_holds_the_cube_where_it_lifted_it() {
             held += 1;
             let at_end = ee(&env);
             end.push(at_end);
-            if ((at_end[0] - start[0]).powi(2) + (at_end[1] - start[1]).powi(2)).sqrt() > 0.05 {
+            if dist_xy(at_end, start) > 0.05 {
                 far_from_start += 1;
             }
             // The idle hold after the script: the arm stays put and keeps the cube.
@@ -337,8 +337,7 @@ fn grasp_hold_holds_the_cube_where_it_lifted_it() {
                 let a = policy.act(&env, &mut rng);
                 truncated = env.step(&a).unwrap().truncated;
             }
-            let e = ee(&env);
-            if ((e[0] - at_end[0]).powi(2) + (e[1] - at_end[1]).powi(2) + (e[2] - at_end[2]).powi(2)).sqrt() < 0.02 && policy.succeeded(&env) && obj(&env)[2] > 0.08 {
+            if dist3(ee(&env), at_end) < 0.02 && policy.succeeded(&env) && obj(&env)[2] > 0.08 {
                 stayed += 1;
             }
         }
@@ -352,8 +351,8 @@ fn grasp_hold_holds_the_cube_where_it_lifted_it() {
     // grasp's ends (neutral) lie well away from grasp_hold's (above the cube's random spots).
     let (hold, neutral) = (&ends[0], &ends[1]);
     let spread = |v: &[[f64; 3]]| {
-        let m = [0, 1].map(|i| v.iter().map(|p| p[i]).sum::<f64>() / v.len() as f64);
-        v.iter().map(|p| ((p[0] - m[0]).powi(2) + (p[1] - m[1]).powi(2)).sqrt()).fold(0.0, f64::max)
+        let m = [0, 1, 2].map(|i| v.iter().map(|p| p[i]).sum::<f64>() / v.len() as f64);
+        v.iter().map(|&p| dist_xy(p, m)).fold(0.0, f64::max)
     };
     assert!(spread(neutral) < 0.03, "grasp's ends spread {:.3} m, expected all at neutral", spread(neutral));
     assert!(spread(hold) > 0.05, "grasp_hold's ends spread only {:.3} m: not where the cubes lay", spread(hold));

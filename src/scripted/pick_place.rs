@@ -38,12 +38,10 @@ fn object_grasp(env: &Environment, rng: &mut ChaCha8Rng) -> (usize, GraspParams)
 
 /// Grasp the object on the table, lift it, and return to neutral holding it (= the
 /// `object_in_gripper` start of the task data). Success: held and lifted at the end.
-pub fn grasp(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
-    let (object, g) = object_grasp(env, rng);
-    let mut goals = motion::grasp(&g);
+pub fn grasp(env: &Environment, rng: &mut ChaCha8Rng, options: &Options) -> (Vec<Goal>, Check) {
+    let (mut goals, check) = grasp_hold(env, rng, options);
     goals.push(Goal::Neutral { grip: Grip::Close, steps: super::motion::NEUTRAL_RETURN_STEPS });
-    let half: [f64; 1] = numeric(env, "object_half_height");
-    (goals, Check::Held { body: object, z: half[0] + 0.05 })
+    (goals, check)
 }
 
 /// The paper's Algorithm 1 as written: grasp the object on the table, lift it, and hold it where
@@ -51,7 +49,7 @@ pub fn grasp(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>
 /// data's start (as in the original, whose task data start from one saved state), and its hold
 /// is in the data when trained with `[data.prior] end_with_script = false`: the setting in which
 /// imitation cannot pass from the prior's grasp into the task's place (results/README.md,
-/// session 26). Success: as `grasp`.
+/// session 26). Success: held and lifted at the end. `grasp` is this plus the return.
 pub fn grasp_hold(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     let (object, g) = object_grasp(env, rng);
     let half: [f64; 1] = numeric(env, "object_half_height");
