@@ -147,6 +147,18 @@ fn a_tiny_experiment_runs_end_to_end() {
     assert!(o.status.success() && text.contains("cog-s1 at step") && text.contains("prior data") && text.contains("task data") && text.contains(" t0 "), "{text}{}", String::from_utf8_lossy(&o.stderr));
     assert!(text.contains("grasp decisions") && text.contains("Q(pi, close)"), "{text}");
     assert!(text.contains("successful episodes by skill and initial condition"), "{text}");
+    assert!(!text.contains("the checkpoint's own policy"), "{text}");
+    // --rollouts N adds N episodes of the checkpoint's own policy per initial condition, with Q along each.
+    let o = Command::new(env!("CARGO_BIN_EXE_cog")).args(["q-profile", cfg.to_str().unwrap(), "--seed", "1", "--rollouts", "2"]).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && text.contains("the checkpoint's own policy"), "{text}{}", String::from_utf8_lossy(&o.stderr));
+    for condition in ["object_in_gripper", "object_on_table"] {
+        for k in 0..2 {
+            let line = text.lines().find(|l| l.starts_with(&format!("{condition} episode {k} ("))).unwrap_or_else(|| panic!("no {condition} episode {k}: {text}"));
+            assert!(line.contains("solved") && line.contains(" t0 ") && line.contains(" t38 "), "{line}");
+        }
+    }
+    assert!(!text.contains("object_on_table episode 2 ("), "{text}");
     // --skill adds one prior policy's step-by-step profile; a policy the prior lacks is an error naming those it has.
     let o = Command::new(env!("CARGO_BIN_EXE_cog")).args(["q-profile", cfg.to_str().unwrap(), "--seed", "1", "--skill", "grasp"]).output().unwrap();
     let text = String::from_utf8_lossy(&o.stdout);

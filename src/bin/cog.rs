@@ -174,6 +174,12 @@ enum Command {
         /// move_obstruction): where along a skill the value stops.
         #[arg(long)]
         skill: Option<String>,
+        /// Also run this many episodes of the checkpoint's own policy (its mode) from each initial
+        /// condition, started as the final evaluation's first trials, and print whether each
+        /// ended solved, when its task events happened, and min Q of the policy's action along
+        /// it: the value the actor follows on the states it reaches itself.
+        #[arg(long, default_value_t = 0, value_name = "N")]
+        rollouts: usize,
         /// The run's output folder, if it was given to run-experiment as `--output` (default:
         /// the config's `output`).
         #[arg(long, value_name = "DIR")]
@@ -455,14 +461,14 @@ fn main() -> ExitCode {
         Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, out } => {
             collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, &out)
         }
-        Command::QProfile { config, method, seed, skill, output } => (|| {
+        Command::QProfile { config, method, seed, skill, rollouts, output } => (|| {
             let mut loaded = cog::experiment::config::Loaded::from_file(&config)?;
             if let Some(o) = output {
                 loaded.config.output = Some(o);
             }
             let m: cog::experiment::config::Method = serde_json::from_value(serde_json::Value::String(method.clone()))
                 .map_err(|_| anyhow::anyhow!("--method {method}: unknown (valid: cog, no_prior, bc_init, sac)"))?;
-            print!("{}", cog::experiment::runner::q_profile(&loaded, m, seed, skill.as_deref())?);
+            print!("{}", cog::experiment::runner::q_profile(&loaded, m, seed, skill.as_deref(), rollouts)?);
             Ok(())
         })(),
         Command::Eval { checkpoint, task, condition, trials, seed, episode_len, rollouts, rollout_episodes, stochastic } => {

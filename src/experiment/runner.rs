@@ -733,7 +733,9 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
 /// value reach the prior data's states?). Returns lines of text: for the prior and the task data,
 /// split by whether the episode's script reached its goal, the mean min_j Q_j(s_t, a_t) of the
 /// dataset actions at each step t of the scripts, and the mean of min_j Q_j(s_t, π(s_t)).
-pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>) -> Result<String> {
+/// `rollouts` > 0 adds that many episodes of the checkpoint's own policy from each initial
+/// condition, with Q along them ([`own_rollouts`]).
+pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>, rollouts: usize) -> Result<String> {
     use std::fmt::Write;
     if !method.is_rl() {
         bail!("{}: not an RL method (no Q-function); choose cog, no_prior, bc_init or sac", method.name());
@@ -800,6 +802,54 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>
     for (name, ds) in [("prior", &prior), ("task", &task)] {
         if let Some(section) = grasp_decisions(&l, ds, name)? {
             s.push_str(&section);
+        }
+    }
+    if rollouts > 0 {
+        s.push_str(&own_rollouts(&l, loaded, seed, rollouts)?);
+    }
+    Ok(s)
+}
+
+/// Episodes of the checkpoint's own deterministic policy (its mode, as the runner evaluates),
+/// `n` from each initial condition, started as the cell's final evaluation starts its first `n`
+/// trials: per episode, whether it ended solved, the first step at which each task event is
+/// above 0.5, and min_j Q_j(s_t, π(s_t)) every second step. The policy and the critic come from
+/// the same checkpoint, so this is the value the actor climbs along the states it reaches itself
+/// (the data profiles above cover the states the scripts reached).
+fn own_rollouts(l: &crate::learn::actor_critic::ActorCritic, loaded: &Loaded, seed: u64, n: usize) -> Result<String> {
+    use std::fmt::Write;
+    let mut env = Environment::new(loaded.config.task, loaded.config.obs)?;
+    env.set_episode_len(loaded.episode_len());
+    let names = env.event_names();
+    let mut s = String::new();
+    writeln!(s, "the checkpoint's own policy (its mode), {n} episodes per initial condition, started as the final evaluation's first trials: outcome, first step of each event, min Q(s_t, pi(s_t)) at t")?;
+    for (ci, condition) in loaded.conditions().iter().enumerate() {
+        let start_seed = episode_seed(1_000_003 + seed, ci as u64);
+        for k in 0..n {
+            let mut obs = env.reset(condition, episode_seed(start_seed, k as u64))?;
+            let mut first: Vec<Option<usize>> = vec![None; names.len()];
+            let mut qs = Vec::with_capacity(env.episode_len());
+            let mut solved = false;
+            for t in 0..env.episode_len() {
+                let o = obs_tensor(&obs, l.device);
+                let a = l.act_deterministic(&o);
+                qs.push(l.q_min(&o, &a).double_value(&[0]));
+                let step = env.step(&tensor_action(&a)?)?;
+                for (f, v) in first.iter_mut().zip(&step.events) {
+                    if f.is_none() && *v > 0.5 {
+                        *f = Some(t);
+                    }
+                }
+                solved = step.success;
+                obs = step.observation;
+            }
+            let events: Vec<String> = names.iter().zip(&first).filter_map(|(name, f)| f.map(|t| format!("{name} from t{t}"))).collect();
+            let events = if events.is_empty() { "no event".to_string() } else { events.join(", ") };
+            let _ = write!(s, "{condition} episode {k} ({}; {events}):", if solved { "solved" } else { "not solved" });
+            for (t, q) in qs.iter().enumerate().step_by(2) {
+                let _ = write!(s, " t{t} {q:.1}");
+            }
+            s.push('\n');
         }
     }
     Ok(s)
