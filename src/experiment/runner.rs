@@ -279,6 +279,12 @@ fn tensor_action(t: &Tensor) -> Result<Action> {
     <[f32; 8]>::try_from(v.as_slice()).map_err(|_| anyhow!("the policy gave {} action dimensions, not 8", v.len()))
 }
 
+/// The seed [`evaluate`] gets for a cell's final evaluation from its `ci`-th initial condition
+/// (also where `q-profile --rollouts` starts its episodes, so that they are that evaluation's first).
+fn final_eval_seed(cell_seed: u64, ci: usize) -> u64 {
+    episode_seed(1_000_003 + cell_seed, ci as u64)
+}
+
 /// Runs `episodes` episodes from `condition` and counts those solved at their last step.
 pub fn evaluate(env: &mut Environment, act: &mut dyn FnMut(&Observation) -> Result<Action>, condition: &str, episodes: usize, seed: u64) -> Result<usize> {
     let mut successes = 0;
@@ -515,7 +521,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     learner.save_policy(&policy_path)?;
     for (ci, c) in sh.conditions.iter().enumerate() {
         let mut act = |o: &Observation| tensor_action(&learner.act(&obs_tensor(o, device)));
-        let seed = episode_seed(1_000_003 + cell.seed, ci as u64);
+        let seed = final_eval_seed(cell.seed, ci);
         let k = evaluate(&mut env, &mut act, c, cfg.eval.final_trials, seed)?;
         result.final_eval.insert(c.clone(), FinalEval { trials: cfg.eval.final_trials, successes: k });
     }
@@ -824,7 +830,7 @@ fn own_rollouts(l: &crate::learn::actor_critic::ActorCritic, loaded: &Loaded, se
     let mut s = String::new();
     writeln!(s, "the checkpoint's own policy (its mode), {n} episodes per initial condition, started as the final evaluation's first trials: outcome, first step of each event, min Q(s_t, pi(s_t)) at t")?;
     for (ci, condition) in loaded.conditions().iter().enumerate() {
-        let start_seed = episode_seed(1_000_003 + seed, ci as u64);
+        let start_seed = final_eval_seed(seed, ci);
         for k in 0..n {
             let mut obs = env.reset(condition, episode_seed(start_seed, k as u64))?;
             let mut first: Vec<Option<usize>> = vec![None; names.len()];
