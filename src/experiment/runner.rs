@@ -1047,12 +1047,22 @@ mod tests {
         let file = dir.path().join("wall_seconds.txt");
         std::fs::write(&file, "100.0\n").unwrap();
         let clock = WallClock::start(file.clone(), Duration::from_millis(20));
-        std::thread::sleep(Duration::from_millis(250));
-        // Before the run ends: a run killed now keeps its time.
-        let during = seconds(&file);
-        assert!(during >= 100.1 && during < 160.0, "{during}");
+        let started = Instant::now();
+        // Before the run ends: a run killed now keeps its time. Each tick syncs the file to disk,
+        // which a loaded CI machine can hold up for a while, so wait for the first tick that
+        // shows time passing rather than a fixed sleep.
+        let during = loop {
+            std::thread::sleep(Duration::from_millis(20));
+            let s = seconds(&file);
+            if s >= 100.1 {
+                break s;
+            }
+            assert!(started.elapsed() < Duration::from_secs(60), "no tick in 60 s: the file still says {s}");
+        };
+        assert!(during < 100.0 + started.elapsed().as_secs_f64() + 0.051, "{during} after {:?}", started.elapsed());
+        let lived = started.elapsed().as_secs_f64();
         let total = clock.finish().unwrap();
-        assert!(total >= 100.25 && total + 0.051 >= during, "{total} after {during}");
+        assert!(total >= 100.0 + lived && total + 0.051 >= during, "{total} after {during}");
         assert!((seconds(&file) - total).abs() < 0.051, "{} against {total}", seconds(&file));
         // A run that returns early (an error) writes its time as it goes out of scope.
         let before = seconds(&file);
