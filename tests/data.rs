@@ -20,6 +20,7 @@ fn synthetic_meta(episodes: usize, t: usize, dim: usize) -> Metadata {
         policies: vec![PolicyShare { name: "a".into(), weight: 1.0 }, PolicyShare { name: "b".into(), weight: 2.0 }],
         reversal: None,
         target_jitter: None,
+        hold: None,
         conditions: vec!["object_in_gripper".into(), "object_on_table".into()],
         observation_layout: (0..dim).map(|i| format!("x{i}")).collect(),
         robot_state_layout: (0..9).map(|i| format!("r{i}")).collect(),
@@ -310,6 +311,26 @@ fn episode_lengths_mark_where_each_script_ended_and_only_idling_follows() {
         }
         assert!(d.actions[script.start * 8..script.end * 8].chunks(8).any(|a| a[7] > 0.5), "episode {e}: its script returns to neutral");
     }
+    assert_eq!(d.meta.hold, None, "the default hold is not written into the metadata");
+    // The original scripts' hold: "neutral" pressed on every step after the script, recorded in
+    // the metadata; the scripts' own steps are the same bytes.
+    let pressing = dir.path().join("prior_neutral.npz");
+    let options = cog::scripted::Options { hold: cog::scripted::Hold::Neutral, ..Default::default() };
+    collect(&CollectSpec { options, ..spec }, &pressing, false).unwrap();
+    let n = Dataset::open(&pressing).unwrap();
+    assert_eq!(n.meta.hold, Some(cog::scripted::Hold::Neutral));
+    assert_eq!(n.episode_lengths, d.episode_lengths);
+    let mut idle = 0;
+    for e in 0..n.meta.episodes {
+        let (script, all) = (n.episode_range(e, true), n.episode_range(e, false));
+        assert_eq!(n.actions[all.start * 8..script.end * 8], d.actions[all.start * 8..script.end * 8], "episode {e}: the script's steps changed");
+        for i in script.end..all.end {
+            let a = &n.actions[i * 8..(i + 1) * 8];
+            assert!(a[6].abs() < 0.5 && a[7] > 0.5, "episode {e} step {i}: the neutral hold did not press neutral: {a:?}");
+            idle += 1;
+        }
+    }
+    assert!(idle > 100, "only {idle} hold steps");
 }
 
 #[test]

@@ -291,6 +291,7 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
         (good.replace("seed = 3", "seed = 3\npolicies = { teleport = 1.0 }"), "data.prior.policies", "teleport"),
         (good.replace("seed = 3", "seed = 3\nend_with_script = \"yes\""), "data.prior.end_with_script", "invalid type"),
         (good.replace("seed = 3", "seed = 3\nstarts = \"anywhere\""), "data.prior.starts", "unknown variant `anywhere`"),
+        (good.replace("seed = 3", "seed = 3\nhold = \"forever\""), "data.prior.hold", "unknown variant `forever`"),
         (good.replace("seed = 4", "seed = 4\nstarts = \"any\""), "data.task.starts", "own condition"),
         (good.replace("seed = 3", "seed = 3\nreversal = 0.3"), "data.prior.reversal", "only the suboptimal openings read it"),
         (good.replace("seed = 3", "seed = 3\nreversal = 1.5"), "data.prior.reversal", "not a probability"),

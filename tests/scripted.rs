@@ -435,6 +435,48 @@ fn drawer_skills_end_back_at_neutral() {
     assert!(short.is_empty(), "skills that did not end at neutral: {short:#?}");
 }
 
+/// Once a script is done it holds for the rest of the episode: by default still, never pressing
+/// "neutral" (the neutral dimension stays below 0.5); with `Hold::Neutral` it presses neutral
+/// every step (0.7 plus noise, the original scripts' hold) with the other dimensions noise about
+/// zero. Either way the arm stays at the neutral pose where the return left it.
+#[test]
+fn a_finished_script_holds_still_or_presses_neutral_as_told() {
+    let spec = scripted::spec("drawer_open").unwrap();
+    let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+    env.set_episode_len(spec.episode_len);
+    for hold in [scripted::Hold::Still, scripted::Hold::Neutral] {
+        let mut policy = scripted::make_with("drawer_open", scripted::Options { hold, ..Default::default() }).unwrap();
+        let seed = 31_000;
+        env.reset(spec.conditions[0], seed).unwrap();
+        let rng = &mut ChaCha8Rng::seed_from_u64(seed);
+        run_script_observing(&mut env, policy.as_mut(), rng, |_, _| {});
+        assert!(policy.finished(), "{hold:?}: drawer_open did not finish within the episode");
+        let p0 = env.sim.robot.ee_pos(&env.sim.data);
+        let (mut presses, mut steps, mut largest_other) = (0usize, 0usize, 0.0f32);
+        for _ in 0..12 {
+            let a = policy.act(&env, rng);
+            presses += (a[7] > 0.5) as usize;
+            largest_other = largest_other.max(a[..6].iter().fold(0.0f32, |m, v| m.max(v.abs())));
+            steps += 1;
+            if env.step(&a).unwrap().truncated {
+                break;
+            }
+        }
+        let p = env.sim.robot.ee_pos(&env.sim.data);
+        let drift = (0..3).map(|i| (p[i] - p0[i]).powi(2)).sum::<f64>().sqrt();
+        println!("{hold:?}: {presses} of {steps} hold steps press neutral; largest other command {largest_other:.2}; drift {:.1} mm", drift * 1e3);
+        assert!(steps >= 10, "{hold:?}: only {steps} steps left after the script");
+        match hold {
+            scripted::Hold::Still => assert_eq!(presses, 0, "the still hold pressed neutral"),
+            scripted::Hold::Neutral => {
+                assert_eq!(presses, steps, "the neutral hold pressed neutral in {presses} of {steps} steps");
+                assert!(largest_other < 0.6, "the neutral hold commanded {largest_other:.2} in a motion dimension");
+            }
+        }
+        assert!(drift < 0.02, "{hold:?}: the arm drifted {:.1} mm during the hold", drift * 1e3);
+    }
+}
+
 /// Blocked 1 blocks: the open top drawer's floor lies over the bottom drawer's handle, so an
 /// opening started there (it does not know about the top drawer) does not open the bottom drawer,
 /// while close-top-then-open-bottom does. To scripts version 12 the opening's approach ran low,
@@ -710,7 +752,7 @@ fn the_reversal_chance_sets_how_often_the_dithered_pull_pushes() {
     let hook = env.sim.model.site("bottom_handle_hook").unwrap();
     let mut seen = Vec::new();
     for reversal in [scripted::REVERSAL, 0.2] {
-        let mut policy = scripted::make_with("drawer_open_suboptimal", scripted::Options { reversal }).unwrap();
+        let mut policy = scripted::make_with("drawer_open_suboptimal", scripted::Options { reversal, ..Default::default() }).unwrap();
         let (mut pushes, mut steps, mut opened) = (0usize, 0usize, 0usize);
         for seed in 35_000..35_020u64 {
             env.reset(spec.conditions[0], seed).unwrap();
@@ -729,7 +771,7 @@ fn the_reversal_chance_sets_how_often_the_dithered_pull_pushes() {
     let ((share_half, opened_half), (share_low, opened_low)) = (seen[0], seen[1]);
     assert!(share_low < share_half - 0.1, "reversal 0.2 pushes in {share_low:.2} of the gap's steps, ½ in {share_half:.2}");
     assert!(opened_low > opened_half + 4, "reversal 0.2 opens {opened_low}/20, ½ opens {opened_half}/20");
-    assert!(scripted::make_with("drawer_open_suboptimal", scripted::Options { reversal: 1.0 }).is_err());
+    assert!(scripted::make_with("drawer_open_suboptimal", scripted::Options { reversal: 1.0, ..Default::default() }).is_err());
 }
 
 /// The bottle moves (`move_obstruction`, from blocked 2) leave the bottle standing where the

@@ -95,6 +95,10 @@ enum Command {
         /// (drawer only; default 0.01,0.006). Evaluation always uses the default.
         #[arg(long, value_name = "X,Y", value_parser = parse_jitter)]
         target_jitter: Option<[f64; 2]>,
+        /// What each script does once done, for the rest of the episode: hold still (ours) or
+        /// press "neutral" every step (the original roboverse scripts).
+        #[arg(long, value_enum, default_value_t = cog::scripted::Hold::Still)]
+        hold: cog::scripted::Hold,
         #[arg(long, value_name = "FILE.npz")]
         out: PathBuf,
     },
@@ -284,12 +288,12 @@ fn parse_policies(s: &str) -> Result<Vec<PolicyShare>> {
 
 #[allow(clippy::too_many_arguments)]
 fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, seed: u64, policies: Option<String>, starts: Starts,
-           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, target_jitter: Option<[f64; 2]>, out: &PathBuf) -> Result<()> {
+           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, target_jitter: Option<[f64; 2]>, hold: cog::scripted::Hold, out: &PathBuf) -> Result<()> {
     let policies = match policies {
         Some(p) => parse_policies(&p)?,
         None => default_policies(task, kind),
     };
-    let options = cog::scripted::Options { reversal: reversal.unwrap_or(cog::scripted::REVERSAL) };
+    let options = cog::scripted::Options { reversal: reversal.unwrap_or(cog::scripted::REVERSAL), hold };
     options.validate("--reversal")?;
     if reversal.is_some() && !policies.iter().any(|p| cog::scripted::reads_reversal(&p.name)) {
         anyhow::bail!("--reversal: only the suboptimal openings read it, and the mixture has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal to --policies)");
@@ -458,8 +462,8 @@ fn main() -> ExitCode {
             (None, None) => unreachable!("clap requires --scene or --task"),
         },
         Command::Bench(b) => bench(b),
-        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, out } => {
-            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, &out)
+        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, out } => {
+            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, &out)
         }
         Command::QProfile { config, method, seed, skill, rollouts, output } => (|| {
             let mut loaded = cog::experiment::config::Loaded::from_file(&config)?;

@@ -85,6 +85,9 @@ pub struct Metadata {
     /// The target's placement half-widths (m, x and y), where not the scene's default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_jitter: Option<[f64; 2]>,
+    /// The scripts' action once done, where not the default (`scripted::Hold::Still`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hold: Option<crate::scripted::Hold>,
     pub conditions: Vec<String>,
     /// Names of the `observations` columns (state), or a description of the image layout.
     pub observation_layout: Vec<String>,

@@ -84,6 +84,12 @@ pub struct DatasetConfig {
     /// dataset key when unset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_jitter: Option<[f64; 2]>,
+    /// What each script does once done, for the rest of the episode: "still" (hold the arm
+    /// where it is, the default) or "neutral" (press the neutral action every step, as the
+    /// original roboverse scripts did). Only seen in training with `end_with_script = false`.
+    /// Left out of the settings and the dataset key when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hold: Option<crate::scripted::Hold>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -370,7 +376,7 @@ impl Loaded {
                 }
             }
             if let Some(r) = d.reversal {
-                crate::scripted::Options { reversal: r }.validate(&format!("{key}.reversal"))?;
+                crate::scripted::Options { reversal: r, ..Default::default() }.validate(&format!("{key}.reversal"))?;
                 if !d.policies.iter().flatten().any(|(name, _)| crate::scripted::reads_reversal(name)) {
                     bail!("{key}.reversal: only the suboptimal openings read it, and {key}.policies has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal, or remove reversal)");
                 }

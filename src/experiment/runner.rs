@@ -65,6 +65,9 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
     if let Some(j) = d.target_jitter {
         key.push_str(&format!("|target_jitter {j:?}"));
     }
+    if let Some(h) = d.hold {
+        key.push_str(&format!("|hold {}", h.name()));
+    }
     let tag = if kind == DataKind::Prior { "prior" } else { "task" };
     out.join("data").join(format!("{tag}-{:012x}.npz", super::config::fnv1a64(key.as_bytes()) & 0xffff_ffff_ffff))
 }
@@ -89,7 +92,7 @@ fn ensure_dataset(loaded: &Loaded, kind: DataKind, out: &Path, progress: bool) -
             starts: d.starts,
             episode_len: loaded.episode_len(),
             workers: c.data.workers.unwrap_or_else(|| loaded.workers()),
-            options: crate::scripted::Options { reversal: d.reversal.unwrap_or(crate::scripted::REVERSAL) },
+            options: crate::scripted::Options { reversal: d.reversal.unwrap_or(crate::scripted::REVERSAL), hold: d.hold.unwrap_or_default() },
             target_jitter: d.target_jitter,
         };
         let r = collect(&spec, &path, progress)?;

@@ -154,6 +154,35 @@ pub struct Options {
     /// The chance that a step of a suboptimal opening's dithered pull is a push
     /// (`drawer_open_suboptimal`, `close_top_open_bottom_suboptimal`); no other script reads it.
     pub reversal: f64,
+    /// What every script does once its plan is done, for the rest of the fixed-length episode.
+    pub hold: Hold,
+}
+
+/// The action of a script whose plan is done (its return to neutral included).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Hold {
+    /// Hold the arm still where the plan left it (at neutral), no neutral press: ours by
+    /// default, so that idling there does not teach "press neutral" at the state the task
+    /// data starts from.
+    #[default]
+    Still,
+    /// Press "neutral" every step (0.7 in the neutral dimension, zeros elsewhere, before the
+    /// noise), as roboverse's scripts do once `done` (e.g. `DrawerOpenTransfer`'s last branch:
+    /// `neutral_action = [0.7]`) while the collection runs the episode to its fixed length.
+    Neutral,
+}
+
+/// The neutral dimension's command in a [`Hold::Neutral`] hold (roboverse's value).
+pub const HOLD_NEUTRAL_PRESS: f64 = 0.7;
+
+impl Hold {
+    pub fn name(self) -> &'static str {
+        match self {
+            Hold::Still => "still",
+            Hold::Neutral => "neutral",
+        }
+    }
 }
 
 /// roboverse's `DrawerOpenTransferSuboptimal` pushes instead of pulling with probability ½ (read
@@ -162,7 +191,7 @@ pub const REVERSAL: f64 = 0.5;
 
 impl Default for Options {
     fn default() -> Self {
-        Options { reversal: REVERSAL }
+        Options { reversal: REVERSAL, hold: Hold::Still }
     }
 }
 
@@ -281,7 +310,7 @@ impl Policy for Scripted {
 
     fn reset(&mut self, env: &Environment, rng: &mut ChaCha8Rng) {
         let (goals, check) = (self.build)(env, rng, &self.options);
-        self.plan = Some(Plan::new(env, goals));
+        self.plan = Some(Plan::new(env, goals).with_hold(self.options.hold));
         self.check = check;
     }
 

@@ -184,11 +184,19 @@ pub struct Plan {
     /// The step of the current "neutral" goal at which its presses began (`None` while the
     /// wrist is still turning back).
     press_from: Option<usize>,
+    /// What to do once every goal is done.
+    hold: super::Hold,
 }
 
 impl Plan {
     pub fn new(env: &Environment, goals: Vec<Goal>) -> Plan {
-        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: env.sim.robot.neutral_yaw, press_from: None }
+        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: env.sim.robot.neutral_yaw, press_from: None, hold: super::Hold::Still }
+    }
+
+    /// The plan with `hold` as its action once every goal is done.
+    pub fn with_hold(mut self, hold: super::Hold) -> Plan {
+        self.hold = hold;
+        self
     }
 
     /// Index of the goal being run (`goals.len()` once all are done).
@@ -214,11 +222,15 @@ impl Plan {
         let mut cmd = [0.0f64; ACTION_DIM];
         loop {
             let Some(goal) = self.goals.get(self.i).copied() else {
-                // Done: hold still where the last goal left the arm (at neutral), the gripper
-                // latched as it is. Not the neutral action: a skill's end state is the next
-                // skill's (or the task's) start state, and idling there must not teach "press
-                // neutral" at the very state the task data starts from.
-                steer(&mut cmd, p, self.anchor, 1.0);
+                // Done: by default hold still where the last goal left the arm (at neutral), the
+                // gripper latched as it is. Not the neutral action: a skill's end state is the
+                // next skill's (or the task's) start state, and idling there must not teach
+                // "press neutral" at the very state the task data starts from. `Hold::Neutral`
+                // presses it, as the original scripts did.
+                match self.hold {
+                    super::Hold::Still => steer(&mut cmd, p, self.anchor, 1.0),
+                    super::Hold::Neutral => cmd[7] = super::HOLD_NEUTRAL_PRESS,
+                }
                 break;
             };
             match goal {
