@@ -292,6 +292,8 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
         (good.replace("seed = 3", "seed = 3\nend_with_script = \"yes\""), "data.prior.end_with_script", "invalid type"),
         (good.replace("seed = 3", "seed = 3\nstarts = \"anywhere\""), "data.prior.starts", "unknown variant `anywhere`"),
         (good.replace("seed = 3", "seed = 3\nhold = \"forever\""), "data.prior.hold", "unknown variant `forever`"),
+        (good.replace("seed = 3", "seed = 3\nhold_steps = 8"), "data.prior.hold_steps", "end_with_script = false"),
+        (good.replace("seed = 3", "seed = 3\nhold_steps = -1\nend_with_script = false"), "data.prior.hold_steps", "invalid value"),
         (good.replace("seed = 4", "seed = 4\nstarts = \"any\""), "data.task.starts", "own condition"),
         (good.replace("seed = 3", "seed = 3\nreversal = 0.3"), "data.prior.reversal", "only the suboptimal openings read it"),
         (good.replace("seed = 3", "seed = 3\nreversal = 1.5"), "data.prior.reversal", "not a probability"),
@@ -348,7 +350,7 @@ fn a_tiny_pixel_experiment_trains_from_the_dataset_file() {
 #[test]
 fn the_dataset_sampler_zeroes_prior_rewards_and_pairs_observations() {
     use cog::data::collect::{collect, CollectSpec};
-    use cog::data::{DataKind, Dataset, PolicyShare};
+    use cog::data::{DataKind, Dataset, PolicyShare, Span};
     use cog::learn::Sampler;
     use rand::SeedableRng;
     let dir = tempfile::tempdir().unwrap();
@@ -372,11 +374,11 @@ fn the_dataset_sampler_zeroes_prior_rewards_and_pairs_observations() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     for zero in [true, false] {
         let mut s = cog::data::sampler::DatasetSampler::new();
-        assert_eq!(s.add(&ds, zero, false, |_| true).unwrap(), 80);
+        assert_eq!(s.add(&ds, zero, Span::Whole, |_| true).unwrap(), 80);
         // Only up to each script's end: the recorded lengths, and fewer than all 80.
         let scripted: i64 = ds.episode_lengths.iter().sum();
         assert!(scripted < 80, "the place script ends before its 40 steps: {:?}", ds.episode_lengths);
-        assert_eq!(cog::data::sampler::DatasetSampler::new().add(&ds, zero, true, |_| true).unwrap() as i64, scripted);
+        assert_eq!(cog::data::sampler::DatasetSampler::new().add(&ds, zero, Span::Script, |_| true).unwrap() as i64, scripted);
         let b = s.sample(64, &mut rng, tch::Device::Cpu).unwrap();
         assert_eq!(b.obs.size(), vec![64, 48, 48, 3]);
         assert_eq!(b.obs.kind(), tch::Kind::Uint8);
@@ -413,7 +415,7 @@ fn every_shipped_config_is_valid() {
 }
 
 #[test]
-fn prior_episodes_train_only_up_to_where_their_scripts_ended() {
+fn prior_episodes_train_up_to_where_their_scripts_ended_or_a_few_steps_past() {
     use cog::data::collect::{collect, CollectSpec};
     use cog::data::{DataKind, Dataset, PolicyShare};
     use rand::SeedableRng;
@@ -439,13 +441,20 @@ fn prior_episodes_train_only_up_to_where_their_scripts_ended() {
     let scripted = |d: &Dataset| d.episode_lengths.iter().sum::<i64>() as usize;
     assert!(scripted(&prior) < 160, "grasp scripts end before 40 steps");
     let len = |m, so| for_method(m, &prior, &task, so, (1.0, 0.0)).unwrap().0.len();
-    assert_eq!(len(Method::Cog, (false, false)), 320);
-    assert_eq!(len(Method::Cog, (true, false)), scripted(&prior) + 160);
-    assert_eq!(len(Method::Cog, (true, true)), scripted(&prior) + scripted(&task));
-    assert_eq!(len(Method::NoPrior, (true, false)), 160);
+    use cog::data::Span::{Script, ScriptAnd, Whole};
+    assert_eq!(len(Method::Cog, (Whole, Whole)), 320);
+    assert_eq!(len(Method::Cog, (Script, Whole)), scripted(&prior) + 160);
+    assert_eq!(len(Method::Cog, (Script, Script)), scripted(&prior) + scripted(&task));
+    assert_eq!(len(Method::NoPrior, (Script, Whole)), 160);
+    // k steps of each prior episode's hold: min(script + k, 40) per episode, between the two.
+    let held = |k: usize| prior.episode_lengths.iter().map(|&l| (l as usize + k).min(40)).sum::<usize>();
+    assert!(held(3) > scripted(&prior) && held(3) < 160, "{:?}", prior.episode_lengths);
+    assert_eq!(len(Method::Cog, (ScriptAnd(3), Whole)), held(3) + 160);
+    assert_eq!(len(Method::Cog, (ScriptAnd(0), Whole)), scripted(&prior) + 160);
+    assert_eq!(len(Method::Cog, (ScriptAnd(40), Whole)), 320);
     // The original's --use-positive-rew: 0/1 → 4/10, prior rewards zeroed first.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let (mut s, _) = for_method(Method::Cog, &prior, &task, (true, false), (6.0, 4.0)).unwrap();
+    let (mut s, _) = for_method(Method::Cog, &prior, &task, (Script, Whole), (6.0, 4.0)).unwrap();
     let r = Vec::<f32>::try_from(s.sample(512, &mut rng, tch::Device::Cpu).unwrap().reward).unwrap();
     assert!(r.iter().all(|&x| x == 4.0 || x == 10.0) && r.contains(&10.0) && r.contains(&4.0), "{r:?}");
 }

@@ -42,6 +42,18 @@ pub enum DataKind {
     Task,
 }
 
+/// How much of each recorded episode training reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Span {
+    /// Up to where its script ended (its return to neutral included).
+    Script,
+    /// Up to `k` steps past where its script ended: the hold an episode of a fixed length
+    /// shorter than ours would have recorded.
+    ScriptAnd(usize),
+    /// The whole fixed-length episode, idle hold included.
+    Whole,
+}
+
 /// Where the episodes of a collection start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -365,8 +377,18 @@ impl Dataset {
     /// Transitions `[first, last)` of episode `e`: all of it, or (`script_only`) up to where its
     /// script ended (the paper's scripted trajectories end there).
     pub fn episode_range(&self, e: usize, script_only: bool) -> std::ops::Range<usize> {
+        self.episode_span(e, if script_only { Span::Script } else { Span::Whole })
+    }
+
+    /// Transitions `[first, last)` of episode `e` that `span` keeps.
+    pub fn episode_span(&self, e: usize, span: Span) -> std::ops::Range<usize> {
         let t = self.meta.episode_len;
-        let len = if script_only { self.episode_lengths[e] as usize } else { t };
+        let script = self.episode_lengths[e] as usize;
+        let len = match span {
+            Span::Script => script,
+            Span::ScriptAnd(k) => (script + k).min(t),
+            Span::Whole => t,
+        };
         e * t..e * t + len
     }
 

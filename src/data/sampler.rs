@@ -39,14 +39,14 @@ impl<'a> DatasetSampler<'a> {
         self.reward_map = (scale, shift);
     }
 
-    /// Adds the transitions of `ds` for which `keep(episode)` holds: whole episodes, or
-    /// (`script_only`) each up to where its script ended.
-    pub fn add(&mut self, ds: &'a Dataset, zero_rewards: bool, script_only: bool, keep: impl Fn(usize) -> bool) -> Result<usize> {
+    /// Adds the transitions of `ds` for which `keep(episode)` holds, as much of each episode as
+    /// `span` says.
+    pub fn add(&mut self, ds: &'a Dataset, zero_rewards: bool, span: crate::data::Span, keep: impl Fn(usize) -> bool) -> Result<usize> {
         if !ds.meta.pixels() {
             bail!("{}: DatasetSampler reads pixel datasets; state datasets train from memory", ds.path().display());
         }
         let transitions: Vec<u32> =
-            (0..ds.meta.episodes).filter(|&e| keep(e)).flat_map(|e| ds.episode_range(e, script_only).map(|i| i as u32)).collect();
+            (0..ds.meta.episodes).filter(|&e| keep(e)).flat_map(|e| ds.episode_span(e, span).map(|i| i as u32)).collect();
         let n = transitions.len();
         self.total += n;
         self.sources.push(Source { ds, transitions, zero_rewards });

@@ -4,7 +4,7 @@
 
 use super::config::Method;
 use crate::data::sampler::DatasetSampler;
-use crate::data::Dataset;
+use crate::data::{Dataset, Span};
 use crate::learn::{InMemory, Sampler};
 use anyhow::{bail, Result};
 
@@ -16,8 +16,8 @@ pub struct Take {
     /// Keep only episodes that reached their goal: for task data, episodes with a reward; for
     /// prior data, episodes whose scripted skill succeeded.
     pub successful_only: bool,
-    /// Only each episode's steps up to where its script ended (`Dataset::episode_range`).
-    pub script_only: bool,
+    /// How much of each episode (`Dataset::episode_span`).
+    pub span: Span,
 }
 
 /// Appends the chosen transitions of a state dataset to `buf` (created on first use). Pixel
@@ -30,10 +30,10 @@ pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: b
     let b = buf.get_or_insert_with(|| InMemory::new_state(m.state_dim(), 8));
     let mut n = 0;
     for e in 0..m.episodes {
-        if take.successful_only && !episode_succeeded(ds, e, take.script_only, task_data) {
+        if take.successful_only && !episode_succeeded(ds, e, take.span, task_data) {
             continue;
         }
-        for i in ds.episode_range(e, take.script_only) {
+        for i in ds.episode_span(e, take.span) {
             let r = reward_map.0 * if take.zero_rewards { 0.0 } else { ds.rewards[i] } + reward_map.1;
             let (o, o2) = (ds.obs_index[i] as usize, ds.next_obs_index[i] as usize);
             b.push_state(ds.state(o), &ds.actions[i * 8..(i + 1) * 8], r, ds.state(o2), false)?;
@@ -46,22 +46,22 @@ pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: b
 /// The samplers a method trains on: (first phase, second phase). Only bc_init has two phases
 /// (BC on the prior data, then CQL on the task data). State datasets are copied into memory;
 /// pixel datasets are read from their files batch by batch.
-/// `script_only`: (prior, task) — train on each episode only up to where its script ended.
+/// `spans`: (prior, task) — how much of each episode to train on.
 /// `reward_map`: (scale, shift) — the learner sees `scale · r + shift` (after zeroing).
 pub fn for_method<'a>(
     method: Method,
     prior: &'a Dataset,
     task: &'a Dataset,
-    script_only: (bool, bool),
+    spans: (Span, Span),
     reward_map: (f32, f32),
 ) -> Result<(Box<dyn Sampler + 'a>, Option<Box<dyn Sampler + 'a>>)> {
     if prior.meta.obs_mode != task.meta.obs_mode || prior.meta.state_dim() != task.meta.state_dim() {
         bail!("the prior and task datasets have different observations ({} vs {})", prior.path().display(), task.path().display());
     }
-    let (sp, st) = script_only;
-    let keep = |script_only| Take { zero_rewards: false, successful_only: false, script_only };
-    let zeroed = Take { zero_rewards: true, successful_only: false, script_only: sp };
-    let good = |script_only| Take { zero_rewards: false, successful_only: true, script_only };
+    let (sp, st) = spans;
+    let keep = |span| Take { zero_rewards: false, successful_only: false, span };
+    let zeroed = Take { zero_rewards: true, successful_only: false, span: sp };
+    let good = |span| Take { zero_rewards: false, successful_only: true, span };
     // (dataset, is task data, how) for each phase.
     let (a, b): (Vec<(&Dataset, bool, Take)>, Vec<(&Dataset, bool, Take)>) = match method {
         Method::Cog | Method::Sac => (vec![(prior, false, zeroed), (task, true, keep(st))], vec![]),
@@ -75,7 +75,7 @@ pub fn for_method<'a>(
             let mut s = DatasetSampler::new();
             s.map_rewards(reward_map.0, reward_map.1);
             for &(ds, task_data, take) in parts {
-                s.add(ds, take.zero_rewards, take.script_only, |e| !take.successful_only || episode_succeeded(ds, e, take.script_only, task_data))?;
+                s.add(ds, take.zero_rewards, take.span, |e| !take.successful_only || episode_succeeded(ds, e, take.span, task_data))?;
             }
             Ok(Box::new(s))
         } else {
@@ -95,9 +95,9 @@ pub fn for_method<'a>(
 }
 
 /// Task data: the episode earned a reward; prior data: its scripted skill reached its goal.
-fn episode_succeeded(ds: &Dataset, e: usize, script_only: bool, task_data: bool) -> bool {
+fn episode_succeeded(ds: &Dataset, e: usize, span: Span, task_data: bool) -> bool {
     if task_data {
-        ds.rewards[ds.episode_range(e, script_only)].iter().any(|&r| r > 0.0)
+        ds.rewards[ds.episode_span(e, span)].iter().any(|&r| r > 0.0)
     } else {
         ds.episode_success[e] != 0
     }

@@ -90,6 +90,13 @@ pub struct DatasetConfig {
     /// Left out of the settings and the dataset key when unset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hold: Option<crate::scripted::Hold>,
+    /// With `end_with_script = false`: train on each episode only up to this many steps past
+    /// where its script ended, the hold an episode of a fixed length just longer than the skill
+    /// records (roboverse's collection runs each skill for a fixed `-t`, e.g. 30 steps for an
+    /// opening); unset: to the end of our fixed-length episode. Left out of the settings when
+    /// unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hold_steps: Option<usize>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -384,6 +391,12 @@ impl Loaded {
             if let Some(j) = d.target_jitter {
                 crate::env::drawer::check_target_jitter(c.task, j, &format!("{key}.target_jitter"))?;
             }
+            if d.hold_steps.is_some() {
+                let script = d.end_with_script.unwrap_or(kind == DataKind::Prior);
+                if script {
+                    bail!("{key}.hold_steps: training stops where each script ended unless {key}.end_with_script = false; set it, or remove hold_steps");
+                }
+            }
         }
         if let Some(abc) = &c.learner.advantage_bc {
             abc.validate("learner.advantage_bc")?;
@@ -448,6 +461,18 @@ impl Loaded {
     pub fn end_with_script(&self) -> (bool, bool) {
         let d = &self.config.data;
         (d.prior.end_with_script.unwrap_or(true), d.task.end_with_script.unwrap_or(false))
+    }
+
+    /// How much of each (prior, task) episode training reads: `end_with_script` and `hold_steps`.
+    pub fn spans(&self) -> (crate::data::Span, crate::data::Span) {
+        use crate::data::Span;
+        let (p, t) = self.end_with_script();
+        let span = |script: bool, hold: Option<usize>| match (script, hold) {
+            (true, _) => Span::Script,
+            (false, Some(k)) => Span::ScriptAnd(k),
+            (false, None) => Span::Whole,
+        };
+        (span(p, self.config.data.prior.hold_steps), span(t, self.config.data.task.hold_steps))
     }
 
     pub fn bc_init_steps(&self) -> u64 {
