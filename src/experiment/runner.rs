@@ -65,7 +65,8 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
     if let Some(j) = d.target_jitter {
         key.push_str(&format!("|target_jitter {j:?}"));
     }
-    if let Some(h) = d.hold {
+    // "still" is what datasets without the key hold: the same bytes, so the same file.
+    if let Some(h) = d.hold.filter(|&h| h != crate::scripted::Hold::Still) {
         key.push_str(&format!("|hold {}", h.name()));
     }
     let tag = if kind == DataKind::Prior { "prior" } else { "task" };
@@ -1039,6 +1040,21 @@ fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset, na
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The prior's file name follows what is in it: `hold = "neutral"` is another dataset,
+    /// `hold = "still"` the same bytes as no `hold`, so the same file.
+    #[test]
+    fn the_dataset_key_names_a_neutral_hold_only() {
+        let with = |line: &str| {
+            let text = super::super::config::QUICKSTART.replacen("[data.prior]\n", &format!("[data.prior]\n{line}\n"), 1);
+            Loaded::from_text(&text, Path::new("q.toml")).unwrap()
+        };
+        let path = |l: &Loaded| dataset_path(l, DataKind::Prior, Path::new("out"));
+        let (base, still, neutral) = (with(""), with("hold = \"still\""), with("hold = \"neutral\""));
+        assert_eq!(path(&still), path(&base));
+        assert_ne!(path(&neutral), path(&base));
+        assert_eq!(dataset_path(&neutral, DataKind::Task, Path::new("out")), dataset_path(&base, DataKind::Task, Path::new("out")));
+    }
 
     fn seconds(file: &Path) -> f64 {
         std::fs::read_to_string(file).unwrap().trim().parse().unwrap()
