@@ -99,6 +99,24 @@ pub struct DatasetConfig {
     pub hold_steps: Option<usize>,
 }
 
+impl DatasetConfig {
+    /// Whether training stops where each script ended (`end_with_script`): by default for the
+    /// prior data, not for the task data, whose hold is the rewarded goal.
+    pub fn ends_with_script(&self, kind: DataKind) -> bool {
+        self.end_with_script.unwrap_or(kind == DataKind::Prior)
+    }
+
+    /// How much of each episode training reads: `end_with_script` and `hold_steps`.
+    pub fn span(&self, kind: DataKind) -> crate::data::Span {
+        use crate::data::Span;
+        match (self.ends_with_script(kind), self.hold_steps) {
+            (true, _) => Span::Script,
+            (false, Some(k)) => Span::ScriptAnd(k),
+            (false, None) => Span::Whole,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DataConfig {
@@ -391,11 +409,8 @@ impl Loaded {
             if let Some(j) = d.target_jitter {
                 crate::env::drawer::check_target_jitter(c.task, j, &format!("{key}.target_jitter"))?;
             }
-            if d.hold_steps.is_some() {
-                let script = d.end_with_script.unwrap_or(kind == DataKind::Prior);
-                if script {
-                    bail!("{key}.hold_steps: training stops where each script ended unless {key}.end_with_script = false; set it, or remove hold_steps");
-                }
+            if d.hold_steps.is_some() && d.ends_with_script(kind) {
+                bail!("{key}.hold_steps: training stops where each script ended unless {key}.end_with_script = false; set it, or remove hold_steps");
             }
         }
         if let Some(abc) = &c.learner.advantage_bc {
@@ -457,22 +472,10 @@ impl Loaded {
         ((lo * h).min(lo), (hi * h).max(hi))
     }
 
-    /// Whether training uses (prior, task) episodes only up to where their scripts ended.
-    pub fn end_with_script(&self) -> (bool, bool) {
-        let d = &self.config.data;
-        (d.prior.end_with_script.unwrap_or(true), d.task.end_with_script.unwrap_or(false))
-    }
-
-    /// How much of each (prior, task) episode training reads: `end_with_script` and `hold_steps`.
+    /// How much of each (prior, task) episode training reads.
     pub fn spans(&self) -> (crate::data::Span, crate::data::Span) {
-        use crate::data::Span;
-        let (p, t) = self.end_with_script();
-        let span = |script: bool, hold: Option<usize>| match (script, hold) {
-            (true, _) => Span::Script,
-            (false, Some(k)) => Span::ScriptAnd(k),
-            (false, None) => Span::Whole,
-        };
-        (span(p, self.config.data.prior.hold_steps), span(t, self.config.data.task.hold_steps))
+        let d = &self.config.data;
+        (d.prior.span(DataKind::Prior), d.task.span(DataKind::Task))
     }
 
     pub fn bc_init_steps(&self) -> u64 {
