@@ -310,7 +310,7 @@ impl Policy for Scripted {
 
     fn reset(&mut self, env: &Environment, rng: &mut ChaCha8Rng) {
         let (goals, check) = (self.build)(env, rng, &self.options);
-        self.plan = Some(Plan::new(env, goals).with_hold(self.options.hold));
+        self.plan = Some(Plan::new(env, goals, self.options.hold));
         self.check = check;
     }
 

@@ -189,14 +189,9 @@ pub struct Plan {
 }
 
 impl Plan {
-    pub fn new(env: &Environment, goals: Vec<Goal>) -> Plan {
-        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: env.sim.robot.neutral_yaw, press_from: None, hold: super::Hold::Still }
-    }
-
-    /// The plan with `hold` as its action once every goal is done.
-    pub fn with_hold(mut self, hold: super::Hold) -> Plan {
-        self.hold = hold;
-        self
+    /// `goals` run in order, then `hold` for the rest of the episode.
+    pub fn new(env: &Environment, goals: Vec<Goal>, hold: super::Hold) -> Plan {
+        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: env.sim.robot.neutral_yaw, press_from: None, hold }
     }
 
     /// Index of the goal being run (`goals.len()` once all are done).
