@@ -2,7 +2,7 @@
 //! files, and that Python reads them with numpy alone.
 
 use cog::data::collect::{collect, CollectSpec};
-use cog::data::{DataKind, Dataset, DatasetWriter, EpisodeRecord, Metadata, PolicyShare, FORMAT, FORMAT_VERSION};
+use cog::data::{DataKind, Dataset, DatasetWriter, EpisodeRecord, Metadata, PolicyShare, Span, FORMAT, FORMAT_VERSION};
 use cog::env::{ObsMode, Observation, TaskKind};
 use std::path::Path;
 
@@ -303,9 +303,9 @@ fn episode_lengths_mark_where_each_script_ended_and_only_idling_follows() {
     let ended = d.episode_lengths.iter().filter(|&&l| (10..40).contains(&l)).count();
     assert!(ended >= 9, "grasp + lift + neutral return ends inside 40 steps: {:?}", d.episode_lengths);
     for e in 0..d.meta.episodes {
-        let script = d.episode_range(e, true);
+        let script = d.episode_span(e, Span::Script);
         // The script's last step may press "neutral"; nothing after it commands the gripper or neutral.
-        for i in script.end..d.episode_range(e, false).end {
+        for i in script.end..d.episode_span(e, Span::Whole).end {
             let a = &d.actions[i * 8..(i + 1) * 8];
             assert!(a[6].abs() < 0.5 && a[7] < 0.5, "episode {e} step {i}: not idle after its script ended: {a:?}");
         }
@@ -322,7 +322,7 @@ fn episode_lengths_mark_where_each_script_ended_and_only_idling_follows() {
     assert_eq!(n.episode_lengths, d.episode_lengths);
     let mut idle = 0;
     for e in 0..n.meta.episodes {
-        let (script, all) = (n.episode_range(e, true), n.episode_range(e, false));
+        let (script, all) = (n.episode_span(e, Span::Script), n.episode_span(e, Span::Whole));
         assert_eq!(n.actions[all.start * 8..script.end * 8], d.actions[all.start * 8..script.end * 8], "episode {e}: the script's steps changed");
         for i in script.end..all.end {
             let a = &n.actions[i * 8..(i + 1) * 8];

@@ -374,13 +374,8 @@ impl Dataset {
         self.events[i * self.meta.event_names.len() + k]
     }
 
-    /// Transitions `[first, last)` of episode `e`: all of it, or (`script_only`) up to where its
-    /// script ended (the paper's scripted trajectories end there).
-    pub fn episode_range(&self, e: usize, script_only: bool) -> std::ops::Range<usize> {
-        self.episode_span(e, if script_only { Span::Script } else { Span::Whole })
-    }
-
-    /// Transitions `[first, last)` of episode `e` that `span` keeps.
+    /// Transitions `[first, last)` of episode `e` that `span` keeps (`Span::Script`: up to where
+    /// its script ended, where the paper's scripted trajectories end).
     pub fn episode_span(&self, e: usize, span: Span) -> std::ops::Range<usize> {
         let t = self.meta.episode_len;
         let script = self.episode_lengths[e] as usize;
@@ -423,7 +418,7 @@ impl Dataset {
         writeln!(s, "  scripts ended within their episode in {ended} of {} episodes, after {mean_len:.1} steps on average (the rest only holds still)", m.episodes)?;
         let rewarded = self.rewards.iter().filter(|&&r| r > 0.0).count();
         let rewarded_eps = (0..m.episodes)
-            .filter(|&e| self.rewards[self.episode_range(e, false)].iter().any(|&r| r > 0.0))
+            .filter(|&e| self.rewards[self.episode_span(e, Span::Whole)].iter().any(|&r| r > 0.0))
             .count();
         writeln!(s, "  reward > 0 on {rewarded} transitions ({:.1} %), in {rewarded_eps} episodes", 100.0 * rewarded as f64 / m.transitions.max(1) as f64)?;
         writeln!(s, "  policy success (its own goal, at the end of its episode):")?;
@@ -442,7 +437,7 @@ impl Dataset {
         writeln!(s, "  events (fraction of episodes in which each is ever > 0.5):")?;
         for (k, name) in m.event_names.iter().enumerate() {
             let ever = (0..m.episodes)
-                .filter(|&e| self.episode_range(e, false).any(|i| self.event_value(i, k) > 0.5))
+                .filter(|&e| self.episode_span(e, Span::Whole).any(|i| self.event_value(i, k) > 0.5))
                 .count();
             writeln!(s, "    {name:<28} {:>5.1} %", 100.0 * ever as f64 / m.episodes.max(1) as f64)?;
         }

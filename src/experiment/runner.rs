@@ -10,7 +10,7 @@ use super::config::{Loaded, Method};
 use super::report::{write_report, ReportExtras};
 use super::results::{CellResult, DiagPoint, EvalPoint, FinalEval, Results};
 use crate::data::collect::{collect, default_policies, episode_seed, CollectSpec};
-use crate::data::{DataKind, Dataset, PolicyShare};
+use crate::data::{DataKind, Dataset, PolicyShare, Span};
 use crate::env::{Action, Environment, ObsMode, Observation};
 use crate::learn::actor_critic::ActorCritic;
 use crate::learn::{Bc, BcConfig, Cql, CqlConfig, NetConfig, Sac, SacConfig, Sampler};
@@ -786,10 +786,10 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>
             if eps.is_empty() {
                 continue;
             }
-            let t_max = eps.iter().map(|&e| ds.episode_range(e, true).len()).max().unwrap_or(0);
+            let t_max = eps.iter().map(|&e| ds.episode_span(e, Span::Script).len()).max().unwrap_or(0);
             let mut line = format!("{name} data, {} episodes whose script {}:", eps.len(), if ok { "succeeded" } else { "failed" });
             for t in (0..t_max).step_by(2) {
-                let rows: Vec<usize> = eps.iter().map(|&e| ds.episode_range(e, true)).filter(|r| t < r.len()).map(|r| r.start + t).collect();
+                let rows: Vec<usize> = eps.iter().map(|&e| ds.episode_span(e, Span::Script)).filter(|r| t < r.len()).map(|r| r.start + t).collect();
                 let (o, a) = transitions(ds, &rows, l.device);
                 let q_data = l.q_min(&o, &a).mean(tch::Kind::Float).double_value(&[]);
                 let q_pi = l.q_min(&o, &l.act_deterministic(&o)).mean(tch::Kind::Float).double_value(&[]);
@@ -804,7 +804,7 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>
         s.push_str(&skill_steps(&l, &prior, p)?);
     }
     // Where stitching must pass: the task's first state, which the prior's skills end in.
-    let starts: Vec<usize> = (0..task.meta.episodes).map(|e| task.episode_range(e, true).start).collect();
+    let starts: Vec<usize> = (0..task.meta.episodes).map(|e| task.episode_span(e, Span::Script).start).collect();
     let (o, a) = transitions(&task, &starts, l.device);
     let pi = l.act_deterministic(&o);
     writeln!(s, "task data's first states: mean data action {}, mean policy action {}", mean_action(&a)?, mean_action(&pi)?)?;
@@ -882,18 +882,18 @@ fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> R
         for (c, condition) in ds.meta.conditions.iter().enumerate() {
             let eps: Vec<usize> = (0..ds.meta.episodes)
                 .filter(|&e| ds.episode_policy[e] as usize == p && ds.episode_condition[e] as usize == c && ds.episode_success[e] != 0)
-                .filter(|&e| !ds.episode_range(e, true).is_empty())
+                .filter(|&e| !ds.episode_span(e, Span::Script).is_empty())
                 .collect();
             if eps.is_empty() {
                 continue;
             }
-            let mean_len = eps.iter().map(|&e| ds.episode_range(e, true).len()).sum::<usize>() as f64 / eps.len() as f64;
+            let mean_len = eps.iter().map(|&e| ds.episode_span(e, Span::Script).len()).sum::<usize>() as f64 / eps.len() as f64;
             let _ = write!(s, "{} from {condition} ({} episodes, L {mean_len:.0}):", share.name, eps.len());
             for (k, frac) in [0.0, 0.25, 0.5, 0.75, 1.0].into_iter().enumerate() {
                 let rows: Vec<usize> = eps
                     .iter()
                     .map(|&e| {
-                        let r = ds.episode_range(e, true);
+                        let r = ds.episode_span(e, Span::Script);
                         r.start + ((frac * (r.len() - 1) as f64).round() as usize)
                     })
                     .collect();
@@ -926,13 +926,13 @@ fn skill_steps(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset, policy
     use crate::env::{GRIPPER_ACTION, NEUTRAL_ACTION};
     use std::fmt::Write;
     let eps: Vec<usize> = (0..ds.meta.episodes)
-        .filter(|&e| ds.episode_policy[e] as usize == policy && ds.episode_success[e] != 0 && !ds.episode_range(e, true).is_empty())
+        .filter(|&e| ds.episode_policy[e] as usize == policy && ds.episode_success[e] != 0 && !ds.episode_span(e, Span::Script).is_empty())
         .collect();
     let mut s = String::new();
     writeln!(s, "{}'s {} successful episodes, step by step back from the script's end (k = 0: last step): k | episodes | min Q data / policy | |a_data - a_policy| | data gripper, neutral", ds.meta.policies[policy].name, eps.len())?;
-    let k_max = eps.iter().map(|&e| ds.episode_range(e, true).len()).max().unwrap_or(0);
+    let k_max = eps.iter().map(|&e| ds.episode_span(e, Span::Script).len()).max().unwrap_or(0);
     for k in 0..k_max {
-        let rows: Vec<usize> = eps.iter().map(|&e| ds.episode_range(e, true)).filter(|r| k < r.len()).map(|r| r.end - 1 - k).collect();
+        let rows: Vec<usize> = eps.iter().map(|&e| ds.episode_span(e, Span::Script)).filter(|r| k < r.len()).map(|r| r.end - 1 - k).collect();
         if rows.len() * 2 < eps.len() {
             break; // fewer than half the episodes are this long
         }
