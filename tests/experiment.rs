@@ -250,6 +250,19 @@ fn finished_cells_are_reused_by_configs_with_the_same_settings() {
     assert!(stderr.contains("3 of 3 cells already finished"), "{stderr}");
     assert_eq!(hash_of(&s1), hash_of(&s0));
 
+    // The report's rollouts are its first seed's: a run of seed 2 alone in this folder records
+    // seed 2's, and the run of seeds 0-2 after it records seed 0's again.
+    let recorded_by = || std::fs::read_to_string(out.join("rollouts/bc_all/object_on_table/policy.txt")).unwrap().trim().to_string();
+    assert_eq!(recorded_by(), "bc_all-s0");
+    let only2 = dir.path().join("only2.toml");
+    std::fs::write(&only2, more_text.replace("seeds = [0, 1, 2]", "seeds = [2]")).unwrap();
+    let (code, _, stderr) = run_experiment(&[only2.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(recorded_by(), "bc_all-s2");
+    let (code, _, stderr) = run_experiment(&[more.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(recorded_by(), "bc_all-s0");
+
     // A cell folder copied into another run with the same settings is taken as it is.
     let copied = dir.path().join("copied");
     std::fs::create_dir_all(copied.join("cells")).unwrap();

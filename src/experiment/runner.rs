@@ -697,19 +697,27 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     }
     done.extend(finished.into_inner().unwrap());
     overall.finish();
-    // Rollouts of each method's final policy (first seed), from every condition.
+    // Rollouts of each method's final policy (first seed), from every condition. `policy.txt`
+    // names the cell that recorded them: a run of other seeds in this folder leaves its own.
     let mut rollouts = Vec::new();
     if cfg.eval.rollouts > 0 {
         let mut env = Environment::new(cfg.task, cfg.obs)?;
         env.set_episode_len(loaded.episode_len());
         for &m in &cfg.methods {
-            let policy = out.join("cells").join(format!("{}-s{}", m.name(), cfg.seeds[0])).join("policy.pt");
+            let cell = format!("{}-s{}", m.name(), cfg.seeds[0]);
+            let policy = out.join("cells").join(&cell).join("policy.pt");
             for c in &conditions {
                 let dir = out.join("rollouts").join(m.name()).join(c);
-                if !dir.join("episodes.csv").exists() {
+                let stamp = dir.join("policy.txt");
+                let recorded = dir.join("episodes.csv").exists() && std::fs::read_to_string(&stamp).map_or(false, |s| s.trim() == cell);
+                if !recorded {
+                    if dir.exists() {
+                        std::fs::remove_dir_all(&dir).with_context(|| format!("{}: cannot replace", dir.display()))?;
+                    }
                     let mut actor = LearnedActor::deterministic(crate::learn::Policy::load(&policy)?);
                     let o = RolloutOptions { condition: c.clone(), episodes: cfg.eval.rollouts, seed: 77, view_size: cfg.eval.rollout_size, frames: true };
                     crate::rollout::record(&mut env, &mut actor, &o, &dir)?;
+                    write_atomic(&stamp, format!("{cell}\n").as_bytes())?;
                 }
                 rollouts.push((m.name().to_string(), c.clone(), PathBuf::from("rollouts").join(m.name()).join(c).join("episode_000/contact_sheet.png")));
             }
