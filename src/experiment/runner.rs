@@ -357,6 +357,10 @@ struct Cell {
 }
 
 impl Cell {
+    /// Cell `method`, `seed` of the run writing to `out`: its folder is `out/cells/<name>`.
+    fn new(out: &Path, method: Method, seed: u64) -> Cell {
+        Cell { method, seed, dir: out.join("cells").join(format!("{}-s{seed}", method.name())) }
+    }
     fn name(&self) -> String {
         format!("{}-s{}", self.method.name(), self.seed)
     }
@@ -631,7 +635,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
         .methods
         .iter()
         .flat_map(|&m| cfg.seeds.iter().map(move |&s| (m, s)))
-        .map(|(method, seed)| Cell { method, seed, dir: out.join("cells").join(format!("{}-s{seed}", method.name())) })
+        .map(|(method, seed)| Cell::new(&out, method, seed))
         .collect();
     // Before the run writes its config or any data: a cell computed with other settings stops it
     // here (older records of these settings are only stamped, see `Cell::finished`).
@@ -704,8 +708,8 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
         let mut env = Environment::new(cfg.task, cfg.obs)?;
         env.set_episode_len(loaded.episode_len());
         for &m in &cfg.methods {
-            let cell = format!("{}-s{}", m.name(), cfg.seeds[0]);
-            let policy = out.join("cells").join(&cell).join("policy.pt");
+            let first = Cell::new(&out, m, cfg.seeds[0]);
+            let (cell, policy) = (first.name(), first.dir.join("policy.pt"));
             for c in &conditions {
                 let dir = out.join("rollouts").join(m.name()).join(c);
                 let stamp = dir.join("policy.txt");
@@ -762,7 +766,7 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>
         bail!("{}: q-profile reads state runs only (obs = \"state\")", loaded.path.display());
     }
     let out = loaded.output_dir();
-    let cell = Cell { method, seed, dir: out.join("cells").join(format!("{}-s{seed}", method.name())) };
+    let cell = Cell::new(&out, method, seed);
     // BC-init's Q-function is its second phase's.
     let phase = if method == Method::BcInit { 1 } else { 0 };
     let ck = cell.dir.join(format!("phase{phase}.ckpt"));
