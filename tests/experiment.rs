@@ -253,15 +253,15 @@ fn finished_cells_are_reused_by_configs_with_the_same_settings() {
     // The report's rollouts are its first seed's: a run of seed 2 alone in this folder records
     // seed 2's, and the run of seeds 0-2 after it records seed 0's again.
     let recorded_by = || std::fs::read_to_string(out.join("rollouts/bc_all/object_on_table/policy.txt")).unwrap().trim().to_string();
-    assert_eq!(recorded_by(), "bc_all-s0");
+    assert_eq!(recorded_by(), "bc_all-s0 after 60 steps");
     let only2 = dir.path().join("only2.toml");
     std::fs::write(&only2, more_text.replace("seeds = [0, 1, 2]", "seeds = [2]")).unwrap();
     let (code, _, stderr) = run_experiment(&[only2.to_str().unwrap()], &[]);
     assert_eq!(code, 0, "{stderr}");
-    assert_eq!(recorded_by(), "bc_all-s2");
+    assert_eq!(recorded_by(), "bc_all-s2 after 60 steps");
     let (code, _, stderr) = run_experiment(&[more.to_str().unwrap()], &[]);
     assert_eq!(code, 0, "{stderr}");
-    assert_eq!(recorded_by(), "bc_all-s0");
+    assert_eq!(recorded_by(), "bc_all-s0 after 60 steps");
 
     // A cell folder copied into another run with the same settings is taken as it is.
     let copied = dir.path().join("copied");
@@ -289,6 +289,70 @@ fn finished_cells_are_reused_by_configs_with_the_same_settings() {
     assert!(line.contains("bc_all-s0") && line.contains("other settings") && line.contains("--fresh"), "{stderr}");
     assert_eq!(std::fs::metadata(&s0).unwrap().modified().unwrap(), stamp, "the refused run changed nothing");
     assert_eq!(std::fs::read_to_string(out.join("config.toml")).unwrap(), more_text, "the run's config.toml is the last one that ran");
+}
+
+#[test]
+fn extend_trains_finished_cells_on_to_a_longer_config_as_a_fresh_run_would() {
+    let dir = tempfile::tempdir().unwrap();
+    let (short, fresh) = (dir.path().join("short"), dir.path().join("fresh"));
+    let one_seed = |out: &Path, steps: u64, bc_init_steps: &str| {
+        tiny_config(out, r#""cog", "bc_init""#, "# workers=1")
+            .replace("seeds = [0, 1]", "seeds = [0]")
+            .replace("gradient_steps = 60\n", &format!("gradient_steps = {steps}\n{bc_init_steps}"))
+    };
+    let write = |name: &str, text: String| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let short_cfg = write("short.toml", one_seed(&short, 60, "bc_init_steps = 20\n"));
+    let (code, _, stderr) = run_experiment(&[&short_cfg], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    let stamp = |out: &Path| std::fs::read_to_string(out.join("rollouts/cog/object_on_table/policy.txt")).unwrap().trim().to_string();
+    assert_eq!(stamp(&short), "cog-s0 after 60 steps");
+
+    // The same settings with 100 steps: refused without --extend, naming it and changing nothing.
+    let long_cfg = write("long.toml", one_seed(&short, 100, "bc_init_steps = 20\n"));
+    let record = short.join("cells/cog-s0/result.json");
+    let before = std::fs::read(&record).unwrap();
+    let (code, _, stderr) = run_experiment(&[&long_cfg], &[]);
+    assert_eq!(code, 1, "{stderr}");
+    let line = stderr.trim().lines().last().unwrap();
+    assert!(line.contains("cog-s0") && line.contains("trained for 60 gradient steps") && line.contains("--extend"), "{stderr}");
+    assert_eq!(std::fs::read(&record).unwrap(), before, "the refused run changed nothing");
+
+    // With --extend both cells continue from their checkpoint at step 40 (BC-init's: 20 + 40)...
+    let (code, _, stderr) = run_experiment(&[&long_cfg, "--extend"], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("cog-s0: extending its run of 60 steps from its checkpoint at step 40"), "{stderr}");
+    assert!(stderr.contains("bc_init-s0: extending its run of 60 steps from its checkpoint at step 60"), "{stderr}");
+    assert_eq!(stamp(&short), "cog-s0 after 100 steps", "the rollouts are the longer run's");
+    // ...and end where the longer config trained from scratch ends (CPU, same seed).
+    let fresh_cfg = write("fresh.toml", one_seed(&fresh, 100, "bc_init_steps = 20\n"));
+    let (code, _, stderr) = run_experiment(&[&fresh_cfg], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    let read = |p: &Path| {
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        (v["config_hash"].clone(), v["result"]["steps"].clone(), v["result"]["curve"].clone(), v["result"]["diagnostics"].clone(), v["result"]["final_eval"].clone())
+    };
+    for cell in ["cog-s0", "bc_init-s0"] {
+        let f = format!("cells/{cell}/result.json");
+        assert_eq!(read(&short.join(&f)), read(&fresh.join(&f)), "{cell}");
+    }
+    // Run again, the extended cells are finished.
+    let (code, _, stderr) = run_experiment(&[&long_cfg], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("2 of 2 cells already finished"), "{stderr}");
+
+    // BC-init's first phase is half the steps where `bc_init_steps` is not set: it would move.
+    let half = dir.path().join("half");
+    let half_short = write("half_short.toml", one_seed(&half, 60, "").replace(r#""cog", "bc_init""#, r#""bc_init""#));
+    let (code, _, stderr) = run_experiment(&[&half_short], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    let half_long = write("half_long.toml", one_seed(&half, 100, "").replace(r#""cog", "bc_init""#, r#""bc_init""#));
+    let (code, _, stderr) = run_experiment(&[&half_long, "--extend"], &[]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("other settings"), "{stderr}");
 }
 
 #[test]

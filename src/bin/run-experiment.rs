@@ -28,6 +28,12 @@ struct Cli {
     /// Start over: remove earlier cells, rollouts and reports of this output folder first.
     #[arg(long)]
     fresh: bool,
+    /// Train longer: continue cells that the output folder holds trained for fewer
+    /// `training.gradient_steps` with otherwise the same settings from their last checkpoint
+    /// (their records are replaced by the longer run's; on CPU the same as training it from
+    /// scratch). Without it such cells are refused.
+    #[arg(long)]
+    extend: bool,
     /// Output folder (overrides the config's `output`).
     #[arg(long, value_name = "DIR")]
     output: Option<PathBuf>,
@@ -77,6 +83,7 @@ fn main() -> ExitCode {
     eprintln!("{summary}");
     let opts = RunOptions {
         fresh: cli.fresh,
+        extend: cli.extend,
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         command_line: std::env::args().collect::<Vec<_>>().join(" "),
     };

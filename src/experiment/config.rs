@@ -293,6 +293,16 @@ fn settings_hash_at(config: &ExperimentConfig, scripts_version: u32, format_vers
     Ok(format!("{:016x}", fnv1a64(canonical.as_bytes())))
 }
 
+impl Loaded {
+    /// The settings hash this config would have with `training.gradient_steps = steps`: a cell
+    /// record carrying it was trained for `steps` with otherwise these settings (`--extend`).
+    pub fn settings_hash_with_steps(&self, steps: u64) -> Result<String> {
+        let mut c = self.config.clone();
+        c.training.gradient_steps = steps;
+        settings_hash(&c)
+    }
+}
+
 /// The built-in quickstart config, run by `run-experiment` without an argument.
 pub const QUICKSTART: &str = include_str!("../../configs/quickstart.toml");
 

@@ -33,6 +33,10 @@ pub struct RunOptions {
     /// what determines their contents and are deterministic: collecting again gives the same
     /// bytes).
     pub fresh: bool,
+    /// Continue cells trained for fewer `training.gradient_steps` with otherwise these settings
+    /// from their last checkpoint, instead of refusing them. The learners do not see the step
+    /// count, so on CPU this gives what training the longer config from scratch gives.
+    pub extend: bool,
     pub progress: bool,
     /// The command line, for summary.md.
     pub command_line: String,
@@ -347,6 +351,9 @@ struct Progress {
     phase: usize,
     /// Learner step of the checkpoint this progress belongs to.
     checkpoint_step: u64,
+    /// `training.gradient_steps` of the run that wrote it (absent in records before session 32).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    gradient_steps: Option<u64>,
     result: CellResult,
 }
 
@@ -367,12 +374,24 @@ impl Cell {
     fn result_path(&self) -> PathBuf {
         self.dir.join("result.json")
     }
-    fn finished(&self, loaded: &Loaded) -> Result<Option<CellResult>> {
+    /// The finished result, or None where the cell has still to train: no record, or, with
+    /// `extend`, a record of a shorter run (see `shorter_run`).
+    fn finished(&self, loaded: &Loaded, extend: bool) -> Result<Option<CellResult>> {
         let p = self.result_path();
         if !p.exists() {
             return Ok(None);
         }
         let mut pr: Progress = serde_json::from_slice(&std::fs::read(&p)?).with_context(|| format!("{}: unreadable", p.display()))?;
+        if let Some(n) = self.shorter_run(loaded, &pr) {
+            if extend {
+                return Ok(None);
+            }
+            bail!(
+                "{}: trained for {n} gradient steps with otherwise these settings (this config: {}); run with --extend to continue it from its last checkpoint, with --fresh to start over, or change `output`",
+                p.display(),
+                loaded.config.training.gradient_steps
+            );
+        }
         check_settings(loaded, &pr, &p)?;
         if pr.config_hash != loaded.settings_hash {
             // Written before records carried the settings hash: stamp it, so that the cell can
@@ -381,6 +400,27 @@ impl Cell {
             write_atomic(&p, &serde_json::to_vec_pretty(&pr)?)?;
         }
         Ok(Some(pr.result))
+    }
+}
+
+impl Cell {
+    /// `Some(n)` where `pr` was written by a run of this cell with these settings but
+    /// `training.gradient_steps = n`, fewer than this config's: what `--extend` continues. The
+    /// step count comes from the record, or for records older than that field from the finished
+    /// record it belongs to. BC-init's first phase must not move with it, so it extends only
+    /// where `training.bc_init_steps` is set.
+    fn shorter_run(&self, loaded: &Loaded, pr: &Progress) -> Option<u64> {
+        let t = &loaded.config.training;
+        if pr.config_hash == loaded.settings_hash || pr.config_hash == loaded.hash {
+            return None;
+        }
+        let first_phase = if self.method == Method::BcInit { t.bc_init_steps? } else { 0 };
+        let from_finished = |r: &Progress| (!r.result.final_eval.is_empty()).then(|| r.result.steps.checked_sub(first_phase)).flatten();
+        let n = pr.gradient_steps.or_else(|| from_finished(pr)).or_else(|| {
+            let r: Progress = serde_json::from_slice(&std::fs::read(self.result_path()).ok()?).ok()?;
+            (r.config_hash == pr.config_hash).then(|| r.gradient_steps.or_else(|| from_finished(&r))).flatten()
+        })?;
+        (n < t.gradient_steps && loaded.settings_hash_with_steps(n).ok()? == pr.config_hash).then_some(n)
     }
 }
 
@@ -412,6 +452,7 @@ struct Shared<'a> {
     conditions: Vec<String>,
     bars: &'a MultiProgress,
     show: bool,
+    extend: bool,
 }
 
 fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
@@ -442,13 +483,19 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     // Resume from the last checkpoint, if its progress record agrees with it.
     if progress_path.exists() {
         let pr: Progress = serde_json::from_slice(&std::fs::read(&progress_path)?).with_context(|| format!("{}: unreadable", progress_path.display()))?;
-        check_settings(loaded, &pr, &progress_path)?;
+        let shorter = cell.shorter_run(loaded, &pr).filter(|_| sh.extend);
+        if shorter.is_none() {
+            check_settings(loaded, &pr, &progress_path)?;
+        }
         let ck = cell.dir.join(format!("phase{}.ckpt", pr.phase));
         learner = make_learner(loaded, cell.method, pr.phase, cell.seed, obs_dim, &stats)?;
         if ck.exists() && learner.load_checkpoint(&ck).is_ok() && learner.steps() == pr.checkpoint_step {
             phase = pr.phase;
             result = pr.result;
-            say(sh.bars, sh.show, &format!("{}: resuming from its checkpoint at step {}", cell.name(), result.steps));
+            match shorter {
+                Some(n) => say(sh.bars, sh.show, &format!("{}: extending its run of {n} steps from its checkpoint at step {}", cell.name(), result.steps)),
+                None => say(sh.bars, sh.show, &format!("{}: resuming from its checkpoint at step {}", cell.name(), result.steps)),
+            }
         } else {
             say(sh.bars, sh.show, &format!("{}: checkpoint and progress disagree; starting the cell again", cell.name()));
             phase = 0;
@@ -503,7 +550,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
                 result.wall_seconds += started.elapsed().as_secs_f64();
                 started = Instant::now();
                 learner.save_checkpoint(&cell.dir.join(format!("phase{phase}.ckpt")))?;
-                let pr = Progress { config_hash: loaded.settings_hash.clone(), phase, checkpoint_step: learner.steps(), result: result.clone() };
+                let pr = Progress { config_hash: loaded.settings_hash.clone(), phase, checkpoint_step: learner.steps(), gradient_steps: Some(cfg.training.gradient_steps), result: result.clone() };
                 write_atomic(&progress_path, &serde_json::to_vec(&pr)?)?;
                 let n = CHECKPOINTS.fetch_add(1, Ordering::SeqCst) + 1;
                 if kill_after().is_some_and(|k| n >= k) {
@@ -534,7 +581,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
         result.final_eval.insert(c.clone(), FinalEval { trials: cfg.eval.final_trials, successes: k });
     }
     result.wall_seconds += started.elapsed().as_secs_f64();
-    let pr = Progress { config_hash: loaded.settings_hash.clone(), phase, checkpoint_step: learner.steps(), result: result.clone() };
+    let pr = Progress { config_hash: loaded.settings_hash.clone(), phase, checkpoint_step: learner.steps(), gradient_steps: Some(cfg.training.gradient_steps), result: result.clone() };
     write_atomic(&cell.result_path(), &serde_json::to_vec_pretty(&pr)?)?;
     let fin: Vec<String> = result.final_eval.iter().map(|(c, f)| format!("{}={:.2}", short(c), f.rate())).collect();
     bar.finish_with_message(format!("done: {}", fin.join(" ")));
@@ -642,7 +689,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     let mut done: BTreeMap<String, CellResult> = BTreeMap::new();
     let mut todo = Vec::new();
     for c in &cells {
-        match c.finished(loaded)? {
+        match c.finished(loaded, opts.extend)? {
             Some(r) => {
                 done.insert(c.name(), r);
             }
@@ -666,7 +713,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     if !done.is_empty() {
         say(&bars, opts.progress, &format!("{} of {} cells already finished; skipping them", done.len(), cells.len()));
     }
-    let sh = Shared { loaded, prior: &prior, task: &task, conditions: conditions.clone(), bars: &bars, show: opts.progress };
+    let sh = Shared { loaded, prior: &prior, task: &task, conditions: conditions.clone(), bars: &bars, show: opts.progress, extend: opts.extend };
     let next = AtomicUsize::new(0);
     let finished = Mutex::new(Vec::new());
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
@@ -702,14 +749,16 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     done.extend(finished.into_inner().unwrap());
     overall.finish();
     // Rollouts of each method's final policy (first seed), from every condition. `policy.txt`
-    // names the cell that recorded them: a run of other seeds in this folder leaves its own.
+    // names the cell that recorded them and its steps: a run of other seeds in this folder
+    // leaves its own, and an extended cell's are of its shorter run's policy.
     let mut rollouts = Vec::new();
     if cfg.eval.rollouts > 0 {
         let mut env = Environment::new(cfg.task, cfg.obs)?;
         env.set_episode_len(loaded.episode_len());
         for &m in &cfg.methods {
             let first = Cell::new(&out, m, cfg.seeds[0]);
-            let (cell, policy) = (first.name(), first.dir.join("policy.pt"));
+            let steps = done.get(&first.name()).map_or(0, |r| r.steps);
+            let (cell, policy) = (format!("{} after {steps} steps", first.name()), first.dir.join("policy.pt"));
             for c in &conditions {
                 let dir = out.join("rollouts").join(m.name()).join(c);
                 let stamp = dir.join("policy.txt");
