@@ -320,6 +320,24 @@ fn extend_trains_finished_cells_on_to_a_longer_config_as_a_fresh_run_would() {
     let line = stderr.trim().lines().last().unwrap();
     assert!(line.contains("cog-s0") && line.contains("trained for 60 gradient steps") && line.contains("--extend"), "{stderr}");
     assert_eq!(std::fs::read(&record).unwrap(), before, "the refused run changed nothing");
+    // Records from before they carried their step count: a finished one tells it by its steps.
+    for f in ["result.json", "progress.json"] {
+        let p = short.join("cells/bc_init-s0").join(f);
+        let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+        assert!(v.as_object_mut().unwrap().remove("gradient_steps").is_some(), "{f}");
+        std::fs::write(&p, serde_json::to_vec(&v).unwrap()).unwrap();
+    }
+    let bc_init_only = write("bc_init_only.toml", one_seed(&short, 100, "bc_init_steps = 20\n").replace(r#""cog", "bc_init""#, r#""bc_init""#));
+    let (code, _, stderr) = run_experiment(&[&bc_init_only], &[]);
+    assert_eq!(code, 1, "{stderr}");
+    let line = stderr.trim().lines().last().unwrap();
+    assert!(line.contains("bc_init-s0/result.json: trained for 60 gradient steps"), "{stderr}");
+    // A shorter run stopped before it finished has only its progress record: refused as well.
+    std::fs::remove_file(&record).unwrap();
+    let cog_only = write("cog_only.toml", one_seed(&short, 100, "bc_init_steps = 20\n").replace(r#""cog", "bc_init""#, r#""cog""#));
+    let (code, _, stderr) = run_experiment(&[&cog_only], &[]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("cog-s0/progress.json: trained for 60 gradient steps") && stderr.contains("--extend"), "{stderr}");
 
     // With --extend both cells continue from their checkpoint at step 40 (BC-init's: 20 + 40)...
     let (code, _, stderr) = run_experiment(&[&long_cfg, "--extend"], &[]);

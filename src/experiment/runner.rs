@@ -386,11 +386,7 @@ impl Cell {
             if extend {
                 return Ok(None);
             }
-            bail!(
-                "{}: trained for {n} gradient steps with otherwise these settings (this config: {}); run with --extend to continue it from its last checkpoint, with --fresh to start over, or change `output`",
-                p.display(),
-                loaded.config.training.gradient_steps
-            );
+            return Err(shorter_refused(loaded, &p, n));
         }
         check_settings(loaded, &pr, &p)?;
         if pr.config_hash != loaded.settings_hash {
@@ -422,6 +418,15 @@ impl Cell {
         })?;
         (n < t.gradient_steps && loaded.settings_hash_with_steps(n).ok()? == pr.config_hash).then_some(n)
     }
+}
+
+/// The refusal of a record of `n` steps with otherwise these settings, without `--extend`.
+fn shorter_refused(loaded: &Loaded, path: &Path, n: u64) -> anyhow::Error {
+    anyhow!(
+        "{}: trained for {n} gradient steps with otherwise these settings (this config: {}); run with --extend to continue it from its last checkpoint, with --fresh to start over, or change `output`",
+        path.display(),
+        loaded.config.training.gradient_steps
+    )
 }
 
 /// Refuses a cell record computed with other settings. Records carry `Loaded::settings_hash`;
@@ -483,9 +488,11 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     // Resume from the last checkpoint, if its progress record agrees with it.
     if progress_path.exists() {
         let pr: Progress = serde_json::from_slice(&std::fs::read(&progress_path)?).with_context(|| format!("{}: unreadable", progress_path.display()))?;
-        let shorter = cell.shorter_run(loaded, &pr).filter(|_| sh.extend);
-        if shorter.is_none() {
-            check_settings(loaded, &pr, &progress_path)?;
+        let shorter = cell.shorter_run(loaded, &pr);
+        match shorter {
+            Some(n) if !sh.extend => return Err(shorter_refused(loaded, &progress_path, n)),
+            Some(_) => {}
+            None => check_settings(loaded, &pr, &progress_path)?,
         }
         let ck = cell.dir.join(format!("phase{}.ckpt", pr.phase));
         learner = make_learner(loaded, cell.method, pr.phase, cell.seed, obs_dim, &stats)?;
