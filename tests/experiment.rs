@@ -312,7 +312,8 @@ fn extend_trains_finished_cells_on_to_a_longer_config_as_a_fresh_run_would() {
     assert_eq!(stamp(&short), "cog-s0 after 60 steps");
 
     // The same settings with 100 steps: refused without --extend, naming it and changing nothing.
-    let long_cfg = write("long.toml", one_seed(&short, 100, "bc_init_steps = 20\n"));
+    let long_text = one_seed(&short, 100, "bc_init_steps = 20\n");
+    let long_cfg = write("long.toml", long_text.clone());
     let record = short.join("cells/cog-s0/result.json");
     let before = std::fs::read(&record).unwrap();
     let (code, _, stderr) = run_experiment(&[&long_cfg], &[]);
@@ -327,14 +328,14 @@ fn extend_trains_finished_cells_on_to_a_longer_config_as_a_fresh_run_would() {
         assert!(v.as_object_mut().unwrap().remove("gradient_steps").is_some(), "{f}");
         std::fs::write(&p, serde_json::to_vec(&v).unwrap()).unwrap();
     }
-    let bc_init_only = write("bc_init_only.toml", one_seed(&short, 100, "bc_init_steps = 20\n").replace(r#""cog", "bc_init""#, r#""bc_init""#));
+    let bc_init_only = write("bc_init_only.toml", long_text.replace(r#""cog", "bc_init""#, r#""bc_init""#));
     let (code, _, stderr) = run_experiment(&[&bc_init_only], &[]);
     assert_eq!(code, 1, "{stderr}");
     let line = stderr.trim().lines().last().unwrap();
     assert!(line.contains("bc_init-s0/result.json: trained for 60 gradient steps"), "{stderr}");
     // A shorter run stopped before it finished has only its progress record: refused as well.
     std::fs::remove_file(&record).unwrap();
-    let cog_only = write("cog_only.toml", one_seed(&short, 100, "bc_init_steps = 20\n").replace(r#""cog", "bc_init""#, r#""cog""#));
+    let cog_only = write("cog_only.toml", long_text.replace(r#""cog", "bc_init""#, r#""cog""#));
     let (code, _, stderr) = run_experiment(&[&cog_only], &[]);
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("cog-s0/progress.json: trained for 60 gradient steps") && stderr.contains("--extend"), "{stderr}");

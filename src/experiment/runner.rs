@@ -382,13 +382,9 @@ impl Cell {
             return Ok(None);
         }
         let mut pr: Progress = serde_json::from_slice(&std::fs::read(&p)?).with_context(|| format!("{}: unreadable", p.display()))?;
-        if let Some(n) = self.shorter_run(loaded, &pr) {
-            if extend {
-                return Ok(None);
-            }
-            return Err(shorter_refused(loaded, &p, n));
+        if self.admit(loaded, &pr, &p, extend)?.is_some() {
+            return Ok(None);
         }
-        check_settings(loaded, &pr, &p)?;
         if pr.config_hash != loaded.settings_hash {
             // Written before records carried the settings hash: stamp it, so that the cell can
             // be reused by other configs with the same settings.
@@ -397,9 +393,22 @@ impl Cell {
         }
         Ok(Some(pr.result))
     }
-}
 
-impl Cell {
+    /// Whether the record `pr` read from `path` may be used: `Ok(None)` where it was written with
+    /// these settings, `Ok(Some(n))` where, with `extend`, it is a run of `n` steps to continue
+    /// (see `shorter_run`); otherwise the refusal, naming `path`.
+    fn admit(&self, loaded: &Loaded, pr: &Progress, path: &Path, extend: bool) -> Result<Option<u64>> {
+        match self.shorter_run(loaded, pr) {
+            Some(n) if extend => Ok(Some(n)),
+            Some(n) => bail!(
+                "{}: trained for {n} gradient steps with otherwise these settings (this config: {}); run with --extend to continue it from its last checkpoint, with --fresh to start over, or change `output`",
+                path.display(),
+                loaded.config.training.gradient_steps
+            ),
+            None => check_settings(loaded, pr, path).map(|()| None),
+        }
+    }
+
     /// `Some(n)` where `pr` was written by a run of this cell with these settings but
     /// `training.gradient_steps = n`, fewer than this config's: what `--extend` continues. The
     /// step count comes from the record, or for records older than that field from the finished
@@ -418,15 +427,6 @@ impl Cell {
         })?;
         (n < t.gradient_steps && loaded.settings_hash_with_steps(n).ok()? == pr.config_hash).then_some(n)
     }
-}
-
-/// The refusal of a record of `n` steps with otherwise these settings, without `--extend`.
-fn shorter_refused(loaded: &Loaded, path: &Path, n: u64) -> anyhow::Error {
-    anyhow!(
-        "{}: trained for {n} gradient steps with otherwise these settings (this config: {}); run with --extend to continue it from its last checkpoint, with --fresh to start over, or change `output`",
-        path.display(),
-        loaded.config.training.gradient_steps
-    )
 }
 
 /// Refuses a cell record computed with other settings. Records carry `Loaded::settings_hash`;
@@ -488,12 +488,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     // Resume from the last checkpoint, if its progress record agrees with it.
     if progress_path.exists() {
         let pr: Progress = serde_json::from_slice(&std::fs::read(&progress_path)?).with_context(|| format!("{}: unreadable", progress_path.display()))?;
-        let shorter = cell.shorter_run(loaded, &pr);
-        match shorter {
-            Some(n) if !sh.extend => return Err(shorter_refused(loaded, &progress_path, n)),
-            Some(_) => {}
-            None => check_settings(loaded, &pr, &progress_path)?,
-        }
+        let shorter = cell.admit(loaded, &pr, &progress_path, sh.extend)?;
         let ck = cell.dir.join(format!("phase{}.ckpt", pr.phase));
         learner = make_learner(loaded, cell.method, pr.phase, cell.seed, obs_dim, &stats)?;
         if ck.exists() && learner.load_checkpoint(&ck).is_ok() && learner.steps() == pr.checkpoint_step {
