@@ -403,6 +403,13 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
         (format!("{good}\n[learner.advantage_bc]\ntemprature = 10.0\n"), "learner.advantage_bc.temprature", "unknown field"),
         (format!("{good}\n[learner.advantage_bc]\nexpectile = 1.0\n"), "learner.advantage_bc.expectile", "strictly between 0 and 1"),
         (format!("{good}\n[learner.advantage_bc]\ntemperature = 0.0\n"), "learner.advantage_bc.temperature", "positive"),
+        (format!("{good}\n[learner.policy_lr_decay]\nfrom = 10\nto = 50\n"), "learner.policy_lr_decay", "missing field `final_lr`"),
+        (format!("{good}\n[learner.policy_lr_decay]\nfrom = 50\nto = 50\nfinal_lr = 1e-4\n"), "learner.policy_lr_decay.to", "must be above"),
+        (
+            format!("{}\n[learner.policy_lr_decay]\nfrom = 10\nto = 50\nfinal_lr = 1e-4\n", good.replace(r#"methods = ["cog"]"#, r#"methods = ["bc_all"]"#)),
+            "learner.policy_lr_decay",
+            "only the RL methods",
+        ),
     ];
     for (i, (text, key, what)) in cases.iter().enumerate() {
         let p = dir.path().join(format!("bad{i}.toml"));

@@ -97,6 +97,41 @@ fn checkpoint_resume_with_advantage_bc_is_bitwise_identical() {
     assert!(Cql::new(&c).unwrap().load_checkpoint(&plain_ck).is_err());
 }
 
+/// A decaying actor learning rate follows the learner's own step: the run equals the constant
+/// rate's up to `from`, leaves it after, reaches `final_lr`, and a checkpoint taken inside the
+/// decay resumes to the uninterrupted run.
+#[test]
+fn policy_lr_decay_follows_the_step_and_resumes() {
+    use cog::learn::actor_critic::LrDecay;
+    let d = LrDecay { from: 6, to: 10, final_lr: 1e-5 };
+    assert_eq!((d.lr(1e-3, 0), d.lr(1e-3, 6), d.lr(1e-3, 10), d.lr(1e-3, 50)), (1e-3, 1e-3, 1e-5, 1e-5));
+    assert!((d.lr(1e-3, 8) - 5.05e-4).abs() < 1e-12, "halfway: {}", d.lr(1e-3, 8));
+    assert!(LrDecay { from: 10, to: 10, final_lr: 1e-4 }.validate("x").unwrap_err().to_string().starts_with("x.to: 10 must be above x.from (10)"));
+    assert!(LrDecay { from: 0, to: 10, final_lr: 0.0 }.validate("x").unwrap_err().to_string().starts_with("x.final_lr: 0"));
+
+    cog::device::set_torch_threads(1);
+    let c = CqlConfig { policy_lr_decay: Some(d), ..cfg() };
+    let mut data = union(6);
+    let constant = run(&mut Cql::new(&cfg()).unwrap(), &mut data, 12);
+    let mut full = Cql::new(&c).unwrap();
+    let decayed = run(&mut full, &mut data, 12);
+    // Step k (1-based) is taken with the rate at k − 1 steps; the policy moves at steps 1..=7 as
+    // with the constant rate, so the losses stay equal through step 8 (computed before its update).
+    assert_eq!(&decayed[..8], &constant[..8]);
+    assert_ne!(decayed[8].policy_loss, constant[8].policy_loss, "from step 8 on the actor learns more slowly");
+    assert_eq!(full.settings.policy_lr_at(full.step), 1e-5);
+
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("decay.ckpt");
+    let mut first = Cql::new(&c).unwrap();
+    run(&mut first, &mut data, 8);
+    first.save_checkpoint(&ck).unwrap();
+    let mut resumed = Cql::new(&CqlConfig { seed: 999, ..c.clone() }).unwrap();
+    resumed.load_checkpoint(&ck).unwrap();
+    assert_eq!(&decayed[8..], &run(&mut resumed, &mut data, 4)[..]);
+    assert_eq!(all_params(&full), all_params(&resumed));
+}
+
 #[test]
 fn bc_checkpoint_resume_is_identical() {
     cog::device::set_torch_threads(1);

@@ -208,6 +208,12 @@ pub struct LearnerConfig {
     /// when absent, so configs without it keep their hashes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub advantage_bc: Option<crate::learn::actor_critic::AdvantageBc>,
+    /// `[learner.policy_lr_decay]` (`from`, `to`, `final_lr`): the RL learners' actor learning
+    /// rate falls linearly from `policy_lr` at step `from` to `final_lr` at step `to` (COG, no
+    /// prior data, BC-init's second phase, SAC; not BC). Not in the paper: see `LrDecay` in
+    /// `src/learn/actor_critic.rs`. Left out of the settings hash when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_lr_decay: Option<crate::learn::actor_critic::LrDecay>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -427,6 +433,12 @@ impl Loaded {
             abc.validate("learner.advantage_bc")?;
             if !c.methods.iter().any(|m| matches!(m, Method::Cog | Method::NoPrior | Method::BcInit)) {
                 bail!("learner.advantage_bc: only the CQL methods (cog, no_prior, bc_init) read it, and methods has none of them");
+            }
+        }
+        if let Some(d) = &c.learner.policy_lr_decay {
+            d.validate("learner.policy_lr_decay")?;
+            if !c.methods.iter().any(|m| matches!(m, Method::Cog | Method::NoPrior | Method::BcInit | Method::Sac)) {
+                bail!("learner.policy_lr_decay: only the RL methods (cog, no_prior, bc_init, sac) read it, and methods has none of them");
             }
         }
         if let Some(h) = &c.learner.hidden {

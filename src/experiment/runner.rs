@@ -246,6 +246,7 @@ fn make_learner(loaded: &Loaded, method: Method, phase: usize, seed: u64, obs_di
             if l.bound_targets == Some(true) {
                 $c.target_bounds = Some(loaded.return_range($c.discount));
             }
+            $c.policy_lr_decay = l.policy_lr_decay;
         }};
     }
     match (method, phase) {

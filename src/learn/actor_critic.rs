@@ -45,6 +45,61 @@ pub struct AcSettings {
     /// the paper: see [`AdvantageBc`].
     #[serde(default)]
     pub advantage_bc: Option<AdvantageBc>,
+    /// Lower the actor's learning rate linearly over a span of steps; `None`: constant, as the
+    /// paper. Not in the paper: see [`LrDecay`].
+    #[serde(default)]
+    pub policy_lr_decay: Option<LrDecay>,
+}
+
+impl AcSettings {
+    /// The actor's learning rate for the gradient step after `step` steps.
+    pub fn policy_lr_at(&self, step: u64) -> f64 {
+        self.policy_lr_decay.map_or(self.policy_lr, |d| d.lr(self.policy_lr, step))
+    }
+}
+
+/// A linear decay of the actor's learning rate — not part of COG, whose actor learns at one rate
+/// (1e-4 in the original code) for ~1M steps: from `policy_lr` at step `from` to `final_lr` at
+/// step `to`, constant before and after. The steps are absolute, not fractions of the run, so a
+/// cell trained on with `run-experiment --extend` follows the same schedule as one trained at once.
+///
+/// Why it is here: at the CPU scale's 80K steps the drawer's actor stitches at 1e-3 but its
+/// evaluations from blocked 2 swing between 0 and 0.9 within 10K steps, and at 3e-4 it stays
+/// steady without stitching (results/README.md, session 32); a rate that starts fast and ends
+/// slow is the usual way to take a settled final policy from a fast learner.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LrDecay {
+    /// The step the decay starts at (the rate is `policy_lr` up to it).
+    pub from: u64,
+    /// The step it ends at (the rate is `final_lr` from it on).
+    pub to: u64,
+    pub final_lr: f64,
+}
+
+impl LrDecay {
+    /// The rate after `step` steps, for a base rate `base`.
+    pub fn lr(&self, base: f64, step: u64) -> f64 {
+        if step <= self.from {
+            base
+        } else if step >= self.to {
+            self.final_lr
+        } else {
+            let f = (step - self.from) as f64 / (self.to - self.from) as f64;
+            base + f * (self.final_lr - base)
+        }
+    }
+
+    /// Checks the values (`field` names them in the message).
+    pub fn validate(&self, field: &str) -> Result<()> {
+        if self.to <= self.from {
+            bail!("{field}.to: {} must be above {field}.from ({}), the step the decay starts at", self.to, self.from);
+        }
+        if !(self.final_lr.is_finite() && self.final_lr > 0.0) {
+            bail!("{field}.final_lr: {} must be a positive learning rate", self.final_lr);
+        }
+        Ok(())
+    }
 }
 
 /// Advantage-weighted behaviour cloning added to the actor's loss after the BC warm start — not
@@ -335,6 +390,7 @@ impl ActorCritic {
         let g_q = grads(&q_loss, &self.q_params, true);
         let g_pi = grads(&policy_loss, &self.policy_params, false);
         self.opt_q.apply(&g_q);
+        self.opt_policy.lr = s.policy_lr_at(self.step);
         self.opt_policy.apply(&g_pi);
         if let (Some(abc), Some(v_s), Some((_, params, opt))) = (&s.advantage_bc, &v_s, self.value.as_mut()) {
             let v_loss = abc.value_loss(&(&q_data_min - v_s));

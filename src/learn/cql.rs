@@ -2,7 +2,7 @@
 //! actor-critic core with the conservative term on, no entropy term in the backup, and a BC warm
 //! start. The loss itself is written out in [`super::actor_critic`].
 
-use super::actor_critic::{AcSettings, ActorCritic, AdvantageBc};
+use super::actor_critic::{AcSettings, ActorCritic, AdvantageBc, LrDecay};
 use super::nets::NetConfig;
 use crate::device::DeviceChoice;
 use anyhow::Result;
@@ -45,6 +45,9 @@ pub struct CqlConfig {
     /// `None` (the paper). `Some`: advantage-weighted BC in the actor's loss, not in the paper or
     /// the original code (see [`AdvantageBc`]).
     pub advantage_bc: Option<AdvantageBc>,
+    /// `None` (the paper: one rate). `Some`: the actor's rate falls linearly, not in the paper or
+    /// the original code (see [`LrDecay`]).
+    pub policy_lr_decay: Option<LrDecay>,
 }
 
 impl Default for CqlConfig {
@@ -65,6 +68,7 @@ impl Default for CqlConfig {
             backup_entropy: false,
             target_bounds: None,
             advantage_bc: None,
+            policy_lr_decay: None,
         }
     }
 }
@@ -86,6 +90,7 @@ impl CqlConfig {
             bc_warmstart_steps: self.bc_warmstart_steps,
             target_bounds: self.target_bounds,
             advantage_bc: self.advantage_bc,
+            policy_lr_decay: self.policy_lr_decay,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! SAC (Haarnoja et al. 2018): the shared actor-critic core without the conservative term — the
 //! paper's "SAC" column of Table 1 (offline, it diverged there).
 
-use super::actor_critic::{AcSettings, ActorCritic};
+use super::actor_critic::{AcSettings, ActorCritic, LrDecay};
 use super::nets::NetConfig;
 use crate::device::DeviceChoice;
 use anyhow::Result;
@@ -37,6 +37,8 @@ pub struct SacConfig {
     /// `None` (standard SAC); see `CqlConfig::target_bounds`. With the entropy backup the true
     /// soft values can leave the reward-only range, so a clamp there is approximate.
     pub target_bounds: Option<(f64, f64)>,
+    /// `None` (standard SAC); see `CqlConfig::policy_lr_decay`.
+    pub policy_lr_decay: Option<LrDecay>,
 }
 
 impl Default for SacConfig {
@@ -55,6 +57,7 @@ impl Default for SacConfig {
             backup_entropy: true,
             bc_warmstart_steps: 0,
             target_bounds: None,
+            policy_lr_decay: None,
         }
     }
 }
@@ -76,6 +79,7 @@ impl SacConfig {
             bc_warmstart_steps: self.bc_warmstart_steps,
             target_bounds: self.target_bounds,
             advantage_bc: None,
+            policy_lr_decay: self.policy_lr_decay,
         }
     }
 }
