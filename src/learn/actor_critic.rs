@@ -62,6 +62,7 @@ impl AcSettings {
 /// (1e-4 in the original code) for ~1M steps: from `policy_lr` at step `from` to `final_lr` at
 /// step `to`, constant before and after. The steps are absolute, not fractions of the run, so a
 /// cell trained on with `run-experiment --extend` follows the same schedule as one trained at once.
+/// Only the actor's optimiser follows it: log α, which the original optimises at the policy's rate, keeps `policy_lr`.
 ///
 /// Why it is here: at the CPU scale's 80K steps the drawer's actor stitches at 1e-3 but its
 /// evaluations from blocked 2 swing between 0 and 0.9 within 10K steps, and at 3e-4 it stays
