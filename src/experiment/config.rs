@@ -437,7 +437,7 @@ impl Loaded {
         }
         if let Some(d) = &c.learner.policy_lr_decay {
             d.validate("learner.policy_lr_decay")?;
-            if !c.methods.iter().any(|m| matches!(m, Method::Cog | Method::NoPrior | Method::BcInit | Method::Sac)) {
+            if !c.methods.iter().any(|m| m.is_rl()) {
                 bail!("learner.policy_lr_decay: only the RL methods (cog, no_prior, bc_init, sac) read it, and methods has none of them");
             }
         }
