@@ -280,6 +280,28 @@ fn finished_cells_are_reused_by_configs_with_the_same_settings() {
     assert!(stderr.contains("1 of 1 cells already finished"), "{stderr}");
     assert!(copied.join("table.md").exists());
 
+    // Settings BC all does not read (CQL's α, the discount, BC-init's phase, the warm start)
+    // keep its cells: their records carry the cell's own hash, not the whole config's.
+    let rl_text = more_text
+        .replace("bc_warmstart_steps = 10", "bc_warmstart_steps = 20\ncql_alpha = 3.0\ndiscount = 0.9")
+        .replace("checkpoint_every = 20", "checkpoint_every = 20\nbc_init_steps = 7");
+    let rl = dir.path().join("rl.toml");
+    std::fs::write(&rl, &rl_text).unwrap();
+    let (code, _, stderr) = run_experiment(&[rl.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("3 of 3 cells already finished"), "{stderr}");
+    assert_eq!(std::fs::metadata(&s0).unwrap().modified().unwrap(), stamp, "the finished cell was not redone");
+    let hash_printed = |p: &Path| {
+        let (code, out, err) = run_experiment(&["--check", p.to_str().unwrap()], &[]);
+        assert_eq!(code, 0, "{err}");
+        format!("{out}{err}").split("settings hash ").nth(1).unwrap().trim().to_string()
+    };
+    assert_ne!(hash_printed(&more), hash_printed(&rl), "the whole config's hash moved");
+    // And the first config still takes them.
+    let (code, _, stderr) = run_experiment(&[more.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("3 of 3 cells already finished"), "{stderr}");
+
     // A changed learner setting is refused, naming the cell and what to do.
     let changed = dir.path().join("changed.toml");
     std::fs::write(&changed, more_text.replace("batch_size = 32", "batch_size = 16")).unwrap();

@@ -47,6 +47,14 @@ impl Method {
     pub fn is_rl(self) -> bool {
         matches!(self, Method::Cog | Method::NoPrior | Method::BcInit | Method::Sac)
     }
+    /// Whether the method trains with CQL (COG, no prior data, BC-init's second phase).
+    pub fn is_cql(self) -> bool {
+        matches!(self, Method::Cog | Method::NoPrior | Method::BcInit)
+    }
+    /// Whether the method behaviour-clones (BC all, BC oracle, BC-init's first phase).
+    pub fn clones(self) -> bool {
+        matches!(self, Method::BcAll | Method::BcOracle | Method::BcInit)
+    }
 }
 
 /// One dataset: reuse a file, or collect it (once, shared by every cell) if it is missing.
@@ -216,6 +224,58 @@ pub struct LearnerConfig {
     pub policy_lr_decay: Option<crate::learn::actor_critic::LrDecay>,
 }
 
+impl LearnerConfig {
+    /// The keys `method`'s learners read, the others unset. A cell's learners are built from
+    /// this and its settings hash covers only this (`Loaded::for_method`), so a change to a key
+    /// the method does not read (CQL's α for BC all, the actor's decay for BC oracle) keeps its
+    /// cells. Written out field by field so that a new key must be placed here to compile.
+    pub fn read_by(&self, method: Method) -> LearnerConfig {
+        let LearnerConfig {
+            batch_size,
+            discount,
+            tau,
+            q_lr,
+            policy_lr,
+            cql_alpha,
+            bc_warmstart_steps,
+            target_entropy,
+            bc_entropy_weight,
+            normalize_obs,
+            reward_scale,
+            reward_shift,
+            bound_targets,
+            hidden,
+            augment,
+            advantage_bc,
+            policy_lr_decay,
+        } = self.clone();
+        let rl = method.is_rl();
+        let cql = method.is_cql();
+        LearnerConfig {
+            // Every learner: the batch, the actor's rate (BC's only rate) and the network.
+            batch_size,
+            policy_lr,
+            normalize_obs,
+            hidden,
+            augment,
+            // CQL and SAC; BC ignores rewards.
+            discount: discount.filter(|_| rl),
+            tau: tau.filter(|_| rl),
+            q_lr: q_lr.filter(|_| rl),
+            target_entropy: target_entropy.filter(|_| rl),
+            reward_scale: reward_scale.filter(|_| rl),
+            reward_shift: reward_shift.filter(|_| rl),
+            bound_targets: bound_targets.filter(|_| rl),
+            policy_lr_decay: policy_lr_decay.filter(|_| rl),
+            // CQL only; BC-init's CQL starts from its cloned policy, without a warm start.
+            cql_alpha: cql_alpha.filter(|_| cql),
+            advantage_bc: advantage_bc.filter(|_| cql),
+            bc_warmstart_steps: bc_warmstart_steps.filter(|_| matches!(method, Method::Cog | Method::NoPrior)),
+            bc_entropy_weight: bc_entropy_weight.filter(|_| method.clones()),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExperimentConfig {
@@ -260,7 +320,8 @@ pub struct Loaded {
     /// format's versions (what the same config collects). A finished cell is reused by any config
     /// with these settings, so adding a seed or a method trains only the new cells, and a cell
     /// folder copied from another run with the same settings is taken as it is; a cell trained on
-    /// data an older build collected is refused.
+    /// data an older build collected is refused. A cell's own hash covers only what its method
+    /// reads (`Loaded::cell_hash`).
     pub settings_hash: String,
 }
 
@@ -306,6 +367,48 @@ impl Loaded {
         let mut c = self.config.clone();
         c.training.gradient_steps = steps;
         settings_hash(&c)
+    }
+
+    /// What `method`'s cells read of this config: the learner keys of `LearnerConfig::read_by`,
+    /// and `training.bc_init_steps` only for BC-init; everything else as it is.
+    pub fn cell_config(&self, method: Method) -> ExperimentConfig {
+        let mut c = self.config.clone();
+        c.learner = c.learner.read_by(method);
+        if method != Method::BcInit {
+            c.training.bc_init_steps = None;
+        }
+        c
+    }
+
+    /// The settings hash of `method`'s cells (with `training.gradient_steps = steps` where
+    /// given): that of `cell_config`, what their records carry since session 34. It equals
+    /// `settings_hash` where the config sets no key the method ignores; records written before
+    /// carry `settings_hash`, which is accepted as well.
+    pub fn cell_hash(&self, method: Method, steps: Option<u64>) -> Result<String> {
+        let mut c = self.cell_config(method);
+        if let Some(n) = steps {
+            c.training.gradient_steps = n;
+        }
+        settings_hash(&c)
+    }
+
+    /// The config as a cell of `method` trains from it: `cell_config`, whose `settings_hash` is
+    /// the cell's (`cell_hash`).
+    pub fn for_method(&self, method: Method) -> Result<Loaded> {
+        Ok(Loaded { config: self.cell_config(method), settings_hash: self.cell_hash(method, None)?, ..self.clone() })
+    }
+
+    /// Whether a cell record of `method` carrying `hash` was computed with these settings: the
+    /// cell's hash, the whole config's (records before session 34), or the hash of this config
+    /// file's text (records before the settings hash).
+    pub fn admits(&self, method: Method, hash: &str) -> bool {
+        hash == self.settings_hash || hash == self.hash || self.cell_hash(method, None).is_ok_and(|h| h == hash)
+    }
+
+    /// Whether a record of `method` carrying `hash` was computed with these settings but
+    /// `training.gradient_steps = steps` (see `admits`).
+    pub fn admits_with_steps(&self, method: Method, hash: &str, steps: u64) -> bool {
+        self.settings_hash_with_steps(steps).is_ok_and(|h| h == hash) || self.cell_hash(method, Some(steps)).is_ok_and(|h| h == hash)
     }
 }
 
@@ -541,5 +644,64 @@ mod tests {
         assert_ne!(two.settings_hash, base.settings_hash);
         let err = with("threads = 0").unwrap_err().to_string();
         assert!(err.starts_with("q.toml: threads: must be at least 1"), "{err}");
+    }
+
+    /// A cell's hash covers what its method reads: a key it ignores leaves it, a key it reads
+    /// moves it, and a config setting no key a method ignores gives that method the whole
+    /// config's hash (the records written before cells had their own hashes).
+    #[test]
+    fn cell_hashes_cover_what_each_method_reads() {
+        use Method::*;
+        let load = |learner: &str, training: &str| {
+            let text = QUICKSTART.replace("[training]\n", &format!("[training]\n{training}\n"));
+            // A table goes at the end, a key at the top of [learner].
+            let text = if learner.starts_with('[') {
+                format!("{text}\n{learner}\n")
+            } else {
+                // In place of the quickstart's own line for that key, if it has one.
+                let key = format!("{} =", learner.split(" =").next().unwrap());
+                let kept: Vec<&str> = text.lines().filter(|l| learner.is_empty() || !l.starts_with(&key)).collect();
+                kept.join("\n").replace("[learner]\n", &format!("[learner]\n{learner}\n"))
+            };
+            Loaded::from_text(&text, Path::new("q.toml")).unwrap()
+        };
+        let base = load("", "");
+        let hashes = |l: &Loaded| ALL_METHODS.map(|m| (m, l.cell_hash(m, None).unwrap()));
+        // (method, same hash as base?) for a change of one setting.
+        let same = |l: &Loaded| hashes(l).iter().zip(hashes(&base)).filter(|(a, b)| a.1 == b.1).map(|(a, _)| a.0).collect::<Vec<_>>();
+        let methods = |v: Vec<Method>| {
+            let mut v = v;
+            v.sort();
+            v
+        };
+        assert_eq!(methods(same(&load("cql_alpha = 5.0", ""))), methods(vec![BcAll, BcOracle, Sac]));
+        assert_eq!(methods(same(&load("[learner.policy_lr_decay]\nfrom = 500\nto = 1000\nfinal_lr = 1e-5", ""))), methods(vec![BcAll, BcOracle]));
+        assert_eq!(methods(same(&load("[learner.advantage_bc]\nweight = 1.0\ntemperature = 1.0", ""))), methods(vec![BcAll, BcOracle, Sac]));
+        assert_eq!(methods(same(&load("reward_scale = 6.0", ""))), methods(vec![BcAll, BcOracle]));
+        assert_eq!(methods(same(&load("bc_entropy_weight = 0.1", ""))), methods(vec![Cog, NoPrior, Sac]));
+        assert_eq!(methods(same(&load("bc_warmstart_steps = 100", ""))), methods(vec![BcInit, BcAll, BcOracle, Sac]));
+        assert_eq!(same(&load("policy_lr = 3e-4", "")), vec![]);
+        assert_eq!(same(&load("hidden = [64, 64]", "")), vec![]);
+        assert_eq!(methods(same(&load("", "bc_init_steps = 700"))), methods(vec![Cog, NoPrior, BcAll, BcOracle, Sac]));
+        // The quickstart sets CQL's keys and the warm start, so only the CQL methods but
+        // BC-init read all of it; a config with no learner keys gives every method its hash.
+        let plain = Loaded::from_text(&QUICKSTART[..QUICKSTART.find("\n[learner]\n").unwrap()], Path::new("p.toml")).unwrap();
+        for (m, h) in hashes(&plain) {
+            assert_eq!(h, plain.settings_hash, "{m:?}");
+            assert!(plain.admits(m, &h));
+        }
+        assert_eq!(base.cell_hash(Cog, None).unwrap(), base.settings_hash);
+        assert_ne!(base.cell_hash(BcAll, None).unwrap(), base.settings_hash);
+        // Records with the whole config's hash or the cell's are admitted; another cell's not.
+        let bc = base.cell_hash(BcAll, None).unwrap();
+        assert!(base.admits(BcAll, &base.settings_hash) && base.admits(BcAll, &bc) && base.admits(BcOracle, &base.cell_hash(BcOracle, None).unwrap()));
+        assert!(!base.admits(Cog, &bc));
+        // `--extend`: the hash with other gradient steps, for either kind of record.
+        let short = load("", "").cell_hash(BcAll, Some(700)).unwrap();
+        assert!(base.admits_with_steps(BcAll, &short, 700) && !base.admits_with_steps(BcAll, &short, 800));
+        assert!(base.admits_with_steps(BcAll, &base.settings_hash_with_steps(700).unwrap(), 700));
+        // The view a cell trains from reads the same.
+        let view = base.for_method(BcAll).unwrap();
+        assert_eq!((view.config.learner.cql_alpha, view.config.learner.hidden.clone(), &view.settings_hash), (None, Some(vec![256, 256]), &bc));
     }
 }

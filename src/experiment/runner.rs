@@ -386,10 +386,11 @@ impl Cell {
         if self.admit(loaded, &pr, &p, extend)?.is_some() {
             return Ok(None);
         }
-        if pr.config_hash != loaded.settings_hash {
-            // Written before records carried the settings hash: stamp it, so that the cell can
-            // be reused by other configs with the same settings.
-            pr.config_hash = loaded.settings_hash.clone();
+        let own = loaded.cell_hash(self.method, None)?;
+        if pr.config_hash != own {
+            // Written before records carried the cell's hash: stamp it, so that the cell can
+            // be reused by other configs whose settings this method reads the same.
+            pr.config_hash = own;
             write_atomic(&p, &serde_json::to_vec_pretty(&pr)?)?;
         }
         Ok(Some(pr.result))
@@ -406,7 +407,7 @@ impl Cell {
                 path.display(),
                 loaded.config.training.gradient_steps
             ),
-            None => check_settings(loaded, pr, path).map(|()| None),
+            None => check_settings(loaded, self.method, pr, path).map(|()| None),
         }
     }
 
@@ -417,7 +418,7 @@ impl Cell {
     /// where `training.bc_init_steps` is set.
     fn shorter_run(&self, loaded: &Loaded, pr: &Progress) -> Option<u64> {
         let t = &loaded.config.training;
-        if pr.config_hash == loaded.settings_hash || pr.config_hash == loaded.hash {
+        if loaded.admits(self.method, &pr.config_hash) {
             return None;
         }
         let first_phase = if self.method == Method::BcInit { t.bc_init_steps? } else { 0 };
@@ -426,22 +427,20 @@ impl Cell {
             let r: Progress = serde_json::from_slice(&std::fs::read(self.result_path()).ok()?).ok()?;
             (r.config_hash == pr.config_hash).then(|| r.gradient_steps.or_else(|| from_finished(&r))).flatten()
         })?;
-        (n < t.gradient_steps && loaded.settings_hash_with_steps(n).ok()? == pr.config_hash).then_some(n)
+        (n < t.gradient_steps && loaded.admits_with_steps(self.method, &pr.config_hash, n)).then_some(n)
     }
 }
 
-/// Refuses a cell record computed with other settings. Records carry `Loaded::settings_hash`;
-/// those written before it existed carry the hash of their config file's text, which is taken
-/// when it is this config's.
-fn check_settings(loaded: &Loaded, pr: &Progress, path: &Path) -> Result<()> {
-    if pr.config_hash == loaded.settings_hash || pr.config_hash == loaded.hash {
+/// Refuses a cell record computed with other settings (see `Loaded::admits`).
+fn check_settings(loaded: &Loaded, method: Method, pr: &Progress, path: &Path) -> Result<()> {
+    if loaded.admits(method, &pr.config_hash) {
         return Ok(());
     }
     bail!(
         "{}: trained with other settings or by a build with other scripts (hash {}, this config's {}): a config may add or drop methods and seeds, not change what a cell computes; run with --fresh or change `output`",
         path.display(),
         pr.config_hash,
-        loaded.settings_hash
+        loaded.cell_hash(method, None)?
     )
 }
 
@@ -462,7 +461,10 @@ struct Shared<'a> {
 }
 
 fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
-    let loaded = sh.loaded;
+    // The cell trains from what its method reads of the config, and its records carry that
+    // view's hash (`Loaded::for_method`); records are admitted by the whole config.
+    let view = sh.loaded.for_method(cell.method)?;
+    let loaded = &view;
     let cfg = &loaded.config;
     std::fs::create_dir_all(&cell.dir)?;
     let progress_path = cell.dir.join("progress.json");
@@ -489,7 +491,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     // Resume from the last checkpoint, if its progress record agrees with it.
     if progress_path.exists() {
         let pr: Progress = serde_json::from_slice(&std::fs::read(&progress_path)?).with_context(|| format!("{}: unreadable", progress_path.display()))?;
-        let shorter = cell.admit(loaded, &pr, &progress_path, sh.extend)?;
+        let shorter = cell.admit(sh.loaded, &pr, &progress_path, sh.extend)?;
         let ck = cell.dir.join(format!("phase{}.ckpt", pr.phase));
         learner = make_learner(loaded, cell.method, pr.phase, cell.seed, obs_dim, &stats)?;
         if ck.exists() && learner.load_checkpoint(&ck).is_ok() && learner.steps() == pr.checkpoint_step {
