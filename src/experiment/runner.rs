@@ -346,7 +346,8 @@ pub fn act_policy(p: &mut crate::learn::Policy, obs: &Observation, deterministic
 /// What a cell's folder holds between runs.
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Progress {
-    /// `Loaded::settings_hash` of the config that computed it (older records: `Loaded::hash`).
+    /// `Loaded::cell_hash` of the config that computed it (records before session 34: its
+    /// `Loaded::settings_hash`; older still: `Loaded::hash`).
     config_hash: String,
     /// 0, or 1 for the CQL phase of bc_init.
     phase: usize,
