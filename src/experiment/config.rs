@@ -385,11 +385,7 @@ impl Loaded {
     /// `settings_hash` where the config sets no key the method ignores; records written before
     /// carry `settings_hash`, which is accepted as well.
     pub fn cell_hash(&self, method: Method, steps: Option<u64>) -> Result<String> {
-        let mut c = self.cell_config(method);
-        if let Some(n) = steps {
-            c.training.gradient_steps = n;
-        }
-        settings_hash(&c)
+        settings_hash(&self.cell_config_with_steps(method, steps.unwrap_or(self.config.training.gradient_steps)))
     }
 
     /// The config as a cell of `method` trains from it: `cell_config`, whose `settings_hash` is
@@ -402,13 +398,27 @@ impl Loaded {
     /// cell's hash, the whole config's (records before session 34), or the hash of this config
     /// file's text (records before the settings hash).
     pub fn admits(&self, method: Method, hash: &str) -> bool {
-        hash == self.settings_hash || hash == self.hash || self.cell_hash(method, None).is_ok_and(|h| h == hash)
+        hash == self.hash || self.admits_with_steps(method, hash, self.config.training.gradient_steps)
     }
 
     /// Whether a record of `method` carrying `hash` was computed with these settings but
-    /// `training.gradient_steps = steps` (see `admits`).
+    /// `training.gradient_steps = steps` (see `admits`). Of the whole config's hashes, records
+    /// before session 34 also carry those of configs without the tables the method does not
+    /// read, `[learner.policy_lr_decay]` and `[learner.advantage_bc]` (absent tables are left
+    /// out of the hash): BC all's cells of a grid stay its cells when the grid adds the decay.
     pub fn admits_with_steps(&self, method: Method, hash: &str, steps: u64) -> bool {
-        self.settings_hash_with_steps(steps).is_ok_and(|h| h == hash) || self.cell_hash(method, Some(steps)).is_ok_and(|h| h == hash)
+        let mut whole = self.config.clone();
+        whole.training.gradient_steps = steps;
+        let mut without = whole.clone();
+        let read = without.learner.read_by(method);
+        (without.learner.policy_lr_decay, without.learner.advantage_bc) = (read.policy_lr_decay, read.advantage_bc);
+        [whole, without, self.cell_config_with_steps(method, steps)].iter().any(|c| settings_hash(c).is_ok_and(|h| h == hash))
+    }
+
+    fn cell_config_with_steps(&self, method: Method, steps: u64) -> ExperimentConfig {
+        let mut c = self.cell_config(method);
+        c.training.gradient_steps = steps;
+        c
     }
 }
 
@@ -700,6 +710,13 @@ mod tests {
         let short = load("", "").cell_hash(BcAll, Some(700)).unwrap();
         assert!(base.admits_with_steps(BcAll, &short, 700) && !base.admits_with_steps(BcAll, &short, 800));
         assert!(base.admits_with_steps(BcAll, &base.settings_hash_with_steps(700).unwrap(), 700));
+        // A record of the whole config without the decay, from before cells had their own
+        // hashes, is BC all's and BC oracle's with it too, not the RL methods'.
+        let decayed = load("[learner.policy_lr_decay]\nfrom = 500\nto = 1000\nfinal_lr = 1e-5", "");
+        let kept: Vec<Method> = ALL_METHODS.into_iter().filter(|&m| decayed.admits(m, &base.settings_hash)).collect();
+        assert_eq!(methods(kept), methods(vec![BcAll, BcOracle]));
+        let alpha = load("cql_alpha = 5.0", "");
+        assert!(!alpha.admits(BcAll, &base.settings_hash), "only the absent tables: this record's α was another");
         // The view a cell trains from reads the same.
         let view = base.for_method(BcAll).unwrap();
         assert_eq!((view.config.learner.cql_alpha, view.config.learner.hidden.clone(), &view.settings_hash), (None, Some(vec![256, 256]), &bc));
