@@ -198,6 +198,11 @@ fn a_killed_run_resumes_without_redoing_finished_cells() {
     assert!(!killed.join("cells/bc_all-s1/result.json").exists());
     assert!(!killed.join("table.md").exists(), "no report from an unfinished run");
     let stamp = std::fs::metadata(&first).unwrap().modified().unwrap();
+    let (code, plan, stderr) = run_experiment(&["--check", cfg_k.to_str().unwrap()], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(plan.contains("bc_all-s0: finished\n") && plan.contains("bc_all-s1: resumes from step 40\n"), "{plan}");
+    let (_, plan, _) = run_experiment(&["--check", cfg_c.to_str().unwrap()], &[]);
+    assert!(plan.contains("bc_all-s0: new\n") && plan.contains("bc_all-s1: new\n"), "{plan}");
 
     let (code, _, stderr) = run_experiment(&[cfg_k.to_str().unwrap()], &[]);
     assert_eq!(code, 0, "{stderr}");
@@ -297,6 +302,8 @@ fn finished_cells_are_reused_by_configs_with_the_same_settings() {
         format!("{out}{err}").split("settings hash ").nth(1).unwrap().trim().to_string()
     };
     assert_ne!(hash_printed(&more), hash_printed(&rl), "the whole config's hash moved");
+    let (_, plan, _) = run_experiment(&["--check", rl.to_str().unwrap()], &[]);
+    assert!(["bc_all-s0: finished", "bc_all-s1: finished", "bc_all-s2: finished"].iter().all(|l| plan.contains(l)), "{plan}");
     // And the first config still takes them.
     let (code, _, stderr) = run_experiment(&[more.to_str().unwrap()], &[]);
     assert_eq!(code, 0, "{stderr}");
@@ -343,6 +350,14 @@ fn extend_trains_finished_cells_on_to_a_longer_config_as_a_fresh_run_would() {
     let line = stderr.trim().lines().last().unwrap();
     assert!(line.contains("cog-s0") && line.contains("trained for 60 gradient steps") && line.contains("--extend"), "{stderr}");
     assert_eq!(std::fs::read(&record).unwrap(), before, "the refused run changed nothing");
+    // `--check` says the same, and with --extend what would extend.
+    let (code, _, stderr) = run_experiment(&["--check", &long_cfg], &[]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("cog-s0/result.json: trained for 60 gradient steps") && stderr.contains("--extend"), "{stderr}");
+    let (code, stdout, stderr) = run_experiment(&["--check", "--extend", &long_cfg], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("cog-s0: trained for 60 steps; extends to 100") && stdout.contains("bc_init-s0: trained for 60 steps"), "{stdout}");
+    assert_eq!(std::fs::read(&record).unwrap(), before, "--check changed nothing");
     // Records from before they carried their step count: a finished one tells it by its steps.
     for f in ["result.json", "progress.json"] {
         let p = short.join("cells/bc_init-s0").join(f);

@@ -22,7 +22,9 @@ use std::process::ExitCode;
 struct Cli {
     /// The experiment config (see configs/*.toml). Omit it for the built-in quickstart.
     config: Option<PathBuf>,
-    /// Only check the config, and say what would run.
+    /// Only check the config, and say what would run: for each cell of the output folder whether
+    /// it is finished, resumes, extends (with --extend) or is new, or why the run would refuse it.
+    /// Writes nothing.
     #[arg(long)]
     check: bool,
     /// Start over: remove earlier cells, rollouts and reports of this output folder first.
@@ -77,8 +79,23 @@ fn main() -> ExitCode {
         loaded.settings_hash
     );
     if cli.check {
-        println!("ok: {summary}");
-        return ExitCode::SUCCESS;
+        if cli.fresh {
+            println!("ok: {summary}\n  every cell new (--fresh removes the output folder's cells, not its datasets)");
+            return ExitCode::SUCCESS;
+        }
+        return match cog::experiment::runner::plan(&loaded, cli.extend) {
+            Ok(lines) => {
+                println!("ok: {summary}");
+                for l in lines {
+                    println!("  {l}");
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::FAILURE
+            }
+        };
     }
     eprintln!("{summary}");
     let opts = RunOptions {

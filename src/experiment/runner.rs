@@ -432,6 +432,43 @@ impl Cell {
     }
 }
 
+/// What a run would do with each cell of `loaded`'s output folder, reading and writing nothing
+/// else: one line per cell (`cog-s0: finished`, `sac-s1: resumes from step 35000`,
+/// `no_prior-s2: new`, ...), or the refusal the run would stop with. For `run-experiment --check`.
+pub fn plan(loaded: &Loaded, extend: bool) -> Result<Vec<String>> {
+    let out = loaded.output_dir();
+    let cfg = &loaded.config;
+    let mut lines = Vec::new();
+    for &m in &cfg.methods {
+        for &seed in &cfg.seeds {
+            let cell = Cell::new(&out, m, seed);
+            let read = |p: &Path| -> Result<Option<Progress>> {
+                if !p.exists() {
+                    return Ok(None);
+                }
+                Ok(Some(serde_json::from_slice(&std::fs::read(p)?).with_context(|| format!("{}: unreadable", p.display()))?))
+            };
+            let (result, progress) = (cell.result_path(), cell.dir.join("progress.json"));
+            let what = if let Some(pr) = read(&result)? {
+                match cell.admit(loaded, &pr, &result, extend)? {
+                    None => "finished".to_string(),
+                    Some(n) => format!("trained for {n} steps; extends to {} from its last checkpoint", cfg.training.gradient_steps),
+                }
+            } else if let Some(pr) = read(&progress)? {
+                let from = pr.result.steps;
+                match cell.admit(loaded, &pr, &progress, extend)? {
+                    None => format!("resumes from step {from}"),
+                    Some(n) => format!("a run of {n} steps; extends from step {from}"),
+                }
+            } else {
+                "new".to_string()
+            };
+            lines.push(format!("{}: {what}", cell.name()));
+        }
+    }
+    Ok(lines)
+}
+
 /// Refuses a cell record computed with other settings (see `Loaded::admits`).
 fn check_settings(loaded: &Loaded, method: Method, pr: &Progress, path: &Path) -> Result<()> {
     if loaded.admits(method, &pr.config_hash) {
