@@ -878,7 +878,7 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>
         None => None,
     };
     let stats = obs_stats(method, &prior, &task);
-    let Learner::Ac(mut l) = make_learner(loaded, method, phase, seed, task.meta.state_dim(), &stats)? else {
+    let Learner::Ac(mut l) = make_learner(&loaded.for_method(method)?, method, phase, seed, task.meta.state_dim(), &stats)? else {
         bail!("{}: phase {phase} is not an RL phase", cell.name());
     };
     l.load_checkpoint(&ck)?;
