@@ -19,13 +19,17 @@ impl Drop for Data {
     }
 }
 
-/// One active contact: the two geoms and the normal force between them (N).
+/// One active contact: the two geoms, where it is and the normal force between them (N).
 #[derive(Debug, Clone, Copy)]
 pub struct Contact {
     pub geom1: usize,
     pub geom2: usize,
     pub dist: f64,
     pub normal_force: f64,
+    /// The contact point, world frame (m).
+    pub pos: [f64; 3],
+    /// The contact normal, world frame, pointing from geom1 to geom2.
+    pub normal: [f64; 3],
 }
 
 macro_rules! slice_fns {
@@ -219,6 +223,8 @@ impl Data {
                 geom2: c.geom2 as usize,
                 dist: c.dist,
                 normal_force: force[0],
+                pos: c.pos,
+                normal: [c.frame[0], c.frame[1], c.frame[2]],
             });
         }
         out
