@@ -336,7 +336,7 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
 
 /// See `Loaded::settings_hash`.
 fn settings_hash(config: &ExperimentConfig) -> Result<String> {
-    settings_hash_at(config, crate::scripted::SCRIPTS_VERSION, crate::data::FORMAT_VERSION)
+    settings_hash_at(config, crate::scripted::scripts_version(config.task), crate::data::FORMAT_VERSION)
 }
 
 /// The settings hash with the data's versions given. Until scripts version 12 the versions were
@@ -629,7 +629,7 @@ mod tests {
     fn settings_hash_covers_the_data_versions() {
         let a = Loaded::from_text(QUICKSTART, Path::new("quickstart.toml")).unwrap();
         let h = |v: u32, f: u32| settings_hash_at(&a.config, v, f).unwrap();
-        assert_eq!(a.settings_hash, h(crate::scripted::SCRIPTS_VERSION, crate::data::FORMAT_VERSION));
+        assert_eq!(a.settings_hash, h(crate::scripted::scripts_version(a.config.task), crate::data::FORMAT_VERSION));
         assert_ne!(h(11, 2), h(12, 2));
         assert_ne!(h(12, 2), h(12, 3));
         let mut other = a.config.clone();

@@ -61,7 +61,7 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
         d.starts,
         loaded.episode_len(),
         crate::data::FORMAT_VERSION,
-        crate::scripted::SCRIPTS_VERSION
+        crate::scripted::scripts_version(c.task)
     );
     if let Some(r) = d.reversal {
         key.push_str(&format!("|reversal {r}"));

@@ -103,7 +103,19 @@ pub const NAMES: &[&str] = &[
 /// Added without a raise, as no mixture that existed draws them (the others' streams are
 /// unchanged): `drawer_open_suboptimal` and `close_top_open_bottom_suboptimal` (session 15),
 /// for priors of one condition as the original's (results/README.md).
+///
+/// Up to 15 the version was one for both tasks; from here on each task's scripts have their own
+/// (`scripts_version`), so a change to one task's scripts keeps the other task's cells.
 pub const SCRIPTS_VERSION: u32 = 15;
+
+/// The version of `task`'s scripts (see `SCRIPTS_VERSION`): part of its datasets' names and of
+/// its cells' settings hashes.
+pub fn scripts_version(task: TaskKind) -> u32 {
+    match task {
+        TaskKind::PickPlace => SCRIPTS_VERSION,
+        TaskKind::Drawer => SCRIPTS_VERSION,
+    }
+}
 
 /// What a policy is for: the task (scene) it runs in, the initial conditions it starts from (the
 /// collector picks among them, e.g. uniformly), the episode length it needs, and whether its data
