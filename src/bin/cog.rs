@@ -293,7 +293,7 @@ fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, see
         Some(p) => parse_policies(&p)?,
         None => default_policies(task, kind),
     };
-    let options = cog::scripted::Options { reversal: reversal.unwrap_or(cog::scripted::REVERSAL), hold };
+    let options = cog::scripted::Options { reversal: reversal.unwrap_or(cog::scripted::REVERSAL), hold, push_drop: 0.0 };
     options.validate("--reversal")?;
     if reversal.is_some() && !policies.iter().any(|p| cog::scripted::reads_reversal(&p.name)) {
         anyhow::bail!("--reversal: only the suboptimal openings read it, and the mixture has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal to --policies)");

@@ -100,6 +100,9 @@ pub struct Metadata {
     /// The scripts' action once done, where not the default (`scripted::Hold::Still`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hold: Option<crate::scripted::Hold>,
+    /// `scripted::Options::push_drop` (m), where set and a policy of the mixture reads it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub push_drop: Option<f64>,
     pub conditions: Vec<String>,
     /// Names of the `observations` columns (state), or a description of the image layout.
     pub observation_layout: Vec<String>,

@@ -98,6 +98,12 @@ pub struct DatasetConfig {
     /// Left out of the settings and the dataset key when unset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hold: Option<crate::scripted::Hold>,
+    /// How far below the `top_drawer_push` site (m, 0 to 0.03) the top drawer's closes push
+    /// (`scripted::Options::push_drop`; default 0); only for drawer mixtures with
+    /// `top_drawer_close` or the close-then-open skills. Not in the paper. Left out of the
+    /// settings and the dataset key when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub push_drop: Option<f64>,
     /// With `end_with_script = false`: train on each episode only up to this many steps past
     /// where its script ended, the hold an episode of a fixed length just longer than the skill
     /// records (roboverse's collection runs each skill for a fixed `-t`, e.g. 30 steps for an
@@ -533,6 +539,16 @@ impl Loaded {
                 crate::scripted::Options { reversal: r, ..Default::default() }.validate(&format!("{key}.reversal"))?;
                 if !d.policies.iter().flatten().any(|(name, _)| crate::scripted::reads_reversal(name)) {
                     bail!("{key}.reversal: only the suboptimal openings read it, and {key}.policies has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal, or remove reversal)");
+                }
+            }
+            if let Some(drop) = d.push_drop {
+                crate::scripted::Options { push_drop: drop, ..Default::default() }.validate_push_drop(&format!("{key}.push_drop"))?;
+                let reads = match &d.policies {
+                    Some(p) => p.keys().any(|name| crate::scripted::reads_push_drop(name)),
+                    None => crate::data::collect::default_policies(c.task, kind).iter().any(|p| crate::scripted::reads_push_drop(&p.name)),
+                };
+                if !reads {
+                    bail!("{key}.push_drop: only the drawer's top-drawer closes read it (top_drawer_close, close_top_open_bottom, close_top_open_bottom_suboptimal), and this mixture has none");
                 }
             }
             if let Some(j) = d.target_jitter {

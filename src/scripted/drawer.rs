@@ -97,15 +97,16 @@ fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) -> Vec
     goals
 }
 
-/// Push the open top drawer closed with closed fingers, 3 cm in front of its front face.
-fn push_top_closed(env: &Environment, rng: &mut ChaCha8Rng) -> Vec<Goal> {
+/// Push the open top drawer closed with closed fingers, 3 cm in front of its front face, at
+/// `drop` below the push site.
+fn push_top_closed(env: &Environment, rng: &mut ChaCha8Rng, drop: f64) -> Vec<Goal> {
     let push = site(env, "top_drawer_push");
     let jx = uniform(rng, -0.03, 0.03);
     let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
     let until = Check::EventBelow("top_drawer_open_fraction", PUSHED_CLOSED);
     let speed = uniform(rng, 0.5, 0.8);
-    let front = Point::Site { site: push, offset: [jx, -0.03, 0.0], z: None };
-    let above = Point::Site { site: push, offset: [jx, -0.03, 0.04], z: None };
+    let front = Point::Site { site: push, offset: [jx, -0.03, -drop], z: None };
+    let above = Point::Site { site: push, offset: [jx, -0.03, 0.04 - drop], z: None };
     vec![
         mv(above, ALONG_X, Grip::Close, 0.02, 16),
         Goal::Move { to: front, yaw: ALONG_X, grip: Grip::Close, within: reach, floor: f64::NEG_INFINITY, limit: 8, speed: 0.7 },
@@ -143,28 +144,28 @@ pub fn drawer_close(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Ve
 }
 
 /// From blocked 1: push the top drawer closed, neutral.
-pub fn top_drawer_close(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
-    (finish(push_top_closed(env, rng), Grip::Open), Check::Event("top_drawer_closed"))
+pub fn top_drawer_close(env: &Environment, rng: &mut ChaCha8Rng, opts: &Options) -> (Vec<Goal>, Check) {
+    (finish(push_top_closed(env, rng, opts.push_drop), Grip::Open), Check::Event("top_drawer_closed"))
 }
 
 /// Close the top drawer, neutral (= the closed-drawer start), then open the bottom one with `stroke`.
-fn close_top_then_open(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) -> (Vec<Goal>, Check) {
-    let mut goals = push_top_closed(env, rng);
+fn close_top_then_open(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke, drop: f64) -> (Vec<Goal>, Check) {
+    let mut goals = push_top_closed(env, rng, drop);
     goals.push(Goal::Neutral { grip: Grip::Open, steps: BETWEEN_STEPS });
     goals.extend(hook_and_move(env, rng, stroke));
     (finish(goals, Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
 }
 
 /// From blocked 1: close the top drawer, neutral (= the closed-drawer start), open the bottom one.
-pub fn close_top_open_bottom(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
-    close_top_then_open(env, rng, Stroke::Pull)
+pub fn close_top_open_bottom(env: &Environment, rng: &mut ChaCha8Rng, opts: &Options) -> (Vec<Goal>, Check) {
+    close_top_then_open(env, rng, Stroke::Pull, opts.push_drop)
 }
 
 /// The suboptimal close-then-open of the original's blocked-1 prior (roboverse's
 /// `DrawerCloseOpenTransferSuboptimal`: its bottom opening is the suboptimal one): from blocked 1,
 /// close the top drawer, neutral, then the dithered pull of `drawer_open_suboptimal`.
 pub fn close_top_open_bottom_suboptimal(env: &Environment, rng: &mut ChaCha8Rng, opts: &Options) -> (Vec<Goal>, Check) {
-    close_top_then_open(env, rng, Stroke::Dithered { reversal: opts.reversal })
+    close_top_then_open(env, rng, Stroke::Dithered { reversal: opts.reversal }, opts.push_drop)
 }
 
 /// From blocked 2: grasp the bottle (fingers along x, clear of the handle), lift it over the

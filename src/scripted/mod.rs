@@ -168,6 +168,11 @@ pub struct Options {
     pub reversal: f64,
     /// What every script does once its plan is done, for the rest of the fixed-length episode.
     pub hold: Hold,
+    /// How far below the `top_drawer_push` site (m) the top drawer's closes push (0: at it; the
+    /// scripts that close the top drawer, see `reads_push_drop`). Lower, the gripper's servo box
+    /// ends the push below the closed front's top edge instead of over it (results/README.md,
+    /// session 34).
+    pub push_drop: f64,
 }
 
 /// The action of a script whose plan is done (its return to neutral included).
@@ -203,7 +208,7 @@ pub const REVERSAL: f64 = 0.5;
 
 impl Default for Options {
     fn default() -> Self {
-        Options { reversal: REVERSAL, hold: Hold::Still }
+        Options { reversal: REVERSAL, hold: Hold::Still, push_drop: 0.0 }
     }
 }
 
@@ -215,6 +220,23 @@ impl Options {
         }
         Ok(())
     }
+
+    /// Checks `push_drop`, naming the field as `field` (e.g. "data.prior.push_drop").
+    pub fn validate_push_drop(&self, field: &str) -> Result<()> {
+        if !(0.0..=MAX_PUSH_DROP).contains(&self.push_drop) {
+            anyhow::bail!("{field}: {} m is not in [0, {MAX_PUSH_DROP}] (lower, the fingers would push the top drawer's front below its middle)", self.push_drop);
+        }
+        Ok(())
+    }
+}
+
+/// The largest `Options::push_drop` (m): 3 cm below the push site is 1 cm above the top drawer
+/// front's middle.
+pub const MAX_PUSH_DROP: f64 = 0.03;
+
+/// Whether policy `name` reads `Options::push_drop` (it closes the top drawer).
+pub fn reads_push_drop(name: &str) -> bool {
+    matches!(name, "top_drawer_close" | "close_top_open_bottom" | "close_top_open_bottom_suboptimal")
 }
 
 /// Whether policy `name` reads `Options::reversal`.
