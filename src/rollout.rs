@@ -176,3 +176,40 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     }
     std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }
+
+/// For `episodes` episodes of a saved policy (its mode, as the final evaluation takes it) from
+/// `condition`, with the episode seeds `cog rollout --seed seed` uses: one line per episode with
+/// the end-effector's position after `step` steps and every contact of a robot geom then (geom
+/// and body names, normal force, point and normal). What holds an arm that commands a move and
+/// does not make it (results/README.md, session 34).
+pub fn contacts_at_step(policy: &Path, task: crate::env::TaskKind, condition: &str, step: usize, seed: u64, episodes: u64) -> Result<String> {
+    use crate::mujoco::ObjKind;
+    let mut p = crate::learn::Policy::load(policy)?;
+    let mut env = Environment::new(task, crate::env::ObsMode::State)?;
+    let robot = env.sim.robot_geoms()?;
+    let ee = env.sim.model.site("ee")?;
+    let mut out = String::new();
+    for k in 0..episodes {
+        let mut obs = env.reset(condition, crate::data::collect::episode_seed(seed, k))?;
+        for _ in 0..step {
+            let a = p.act(crate::learn::Obs::State(&obs.state), true)?;
+            obs = env.step(&a)?.observation;
+        }
+        let m = &env.sim.model;
+        let name = |g: usize| format!("{}/{}", m.name(ObjKind::Geom, g).unwrap_or(format!("geom {g}")), m.name(ObjKind::Body, m.geom_body(g)).unwrap_or_default());
+        let touching: Vec<String> = env
+            .sim
+            .data
+            .contacts()
+            .iter()
+            .filter(|c| robot.contains(&c.geom1) || robot.contains(&c.geom2))
+            .map(|c| {
+                let (q, n) = (c.pos, c.normal);
+                format!("{} - {} {:.1} N at ({:.3} {:.3} {:.3}) normal ({:.2} {:.2} {:.2})", name(c.geom1), name(c.geom2), c.normal_force, q[0], q[1], q[2], n[0], n[1], n[2])
+            })
+            .collect();
+        let x = env.sim.data.site_xpos(ee);
+        writeln!(out, "episode {k}: ee {:.4} {:.4} {:.4}; robot contacts: {}", x[0], x[1], x[2], if touching.is_empty() { "none".into() } else { touching.join("; ") })?;
+    }
+    Ok(out)
+}

@@ -917,44 +917,13 @@ fn chain_lengths() {
 /// From blocked 1, a straight descent right after the top drawer shuts (the learned policies'
 /// move there) catches the gripper's servo box on the closed front's top edge in a third of the
 /// closes at the push site's height; pushing 18 mm lower (`Options::push_drop`) still shuts the
-/// drawer and lets nearly every such descent pass (results/README.md, session 34;
-/// `examples/push_height_probe.rs` prints the same for more drops).
+/// drawer and lets nearly every such descent pass (results/README.md, session 34; `cog
+/// push-probe` prints the same for more drops and episodes).
 #[test]
 fn lower_top_drawer_pushes_let_a_straight_descent_pass_the_front() {
-    let mut env = Environment::new(cog::env::TaskKind::Drawer, ObsMode::State).unwrap();
-    let ee = env.sim.model.site("ee").unwrap();
-    let mut passed = |drop: f64| -> (usize, usize) {
-        let (mut shut_n, mut down) = (0, 0);
-        for k in 0..30u64 {
-            let seed = cog::data::collect::episode_seed(7, k);
-            env.reset("blocked_top_open", seed).unwrap();
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            let mut p = scripted::make_with("top_drawer_close", scripted::Options { push_drop: drop, ..Default::default() }).unwrap();
-            p.reset(&env, &mut rng);
-            let mut shut = false;
-            for _ in 0..40 {
-                let a = p.act(&env, &mut rng);
-                env.step(&a).unwrap();
-                if event(&env, "top_drawer_closed") > 0.5 {
-                    shut = true;
-                    break;
-                }
-            }
-            if !shut {
-                continue;
-            }
-            shut_n += 1;
-            let mut a = [0f32; 8];
-            (a[1], a[2], a[6]) = (-0.05, -0.72, -1.0);
-            for _ in 0..25 {
-                env.step(&a).unwrap();
-            }
-            down += (env.sim.data.site_xpos(ee)[2] < 0.07) as usize;
-        }
-        (shut_n, down)
-    };
-    let (at_site, lower) = (passed(0.0), passed(0.018));
-    assert_eq!((at_site.0, lower.0), (30, 30), "every close shuts the drawer");
-    assert!(at_site.1 <= 24, "at the site's height some descents catch: {at_site:?}");
-    assert!(lower.1 >= 27 && lower.1 > at_site.1 + 3, "18 mm lower they pass: {lower:?} against {at_site:?}");
+    let at_site = scripted::drawer::push_drop_probe(0.0, 30, 7).unwrap();
+    let lower = scripted::drawer::push_drop_probe(0.018, 30, 7).unwrap();
+    assert_eq!((at_site.shut, lower.shut), (30, 30), "every close shuts the drawer");
+    assert!(at_site.past_front <= 24, "at the site's height some descents catch: {at_site:?}");
+    assert!(lower.past_front >= 27 && lower.past_front > at_site.past_front + 3, "18 mm lower they pass: {lower:?} against {at_site:?}");
 }

@@ -189,6 +189,41 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         output: Option<PathBuf>,
     },
+    /// Print, per episode of a saved state policy, where the end-effector is after --step steps
+    /// and what the robot touches then (geoms, forces, contact points and normals).
+    ///
+    /// The policy acts by its mode, from --condition, with the episode seeds `cog rollout
+    /// --seed` uses, so the episodes are those of a rollout folder recorded with the same seed:
+    /// read beside `scripts/chain_outcomes.py`, it says what holds an arm that commands a move
+    /// and does not make it.
+    Contacts {
+        #[arg(long, value_name = "FILE")]
+        policy: PathBuf,
+        #[arg(long, value_enum)]
+        task: TaskKind,
+        #[arg(long, value_name = "NAME")]
+        condition: String,
+        #[arg(long, default_value_t = 30)]
+        step: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, default_value_t = 10)]
+        episodes: u64,
+    },
+    /// How often a straight descent after the scripted top-drawer close passes the closed front,
+    /// at several push heights (`[data.prior] push_drop`).
+    ///
+    /// From blocked 1: the scripted close until the drawer shuts, then straight down and a
+    /// little back for 25 steps, the move the learned policies make there; passed = the
+    /// end-effector below z 0.07. At the push site's height the gripper's servo box can catch
+    /// on the front's top edge (results/README.md, session 34).
+    PushProbe {
+        /// Episodes per push height.
+        #[arg(long, default_value_t = 60)]
+        episodes: u64,
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+    },
     /// Measure speed on this machine (one thread) and print a table.
     #[command(subcommand)]
     Bench(Bench),
@@ -462,6 +497,19 @@ fn main() -> ExitCode {
             (None, None) => unreachable!("clap requires --scene or --task"),
         },
         Command::Bench(b) => bench(b),
+        Command::Contacts { policy, task, condition, step, seed, episodes } => {
+            cog::rollout::contacts_at_step(&policy, task, &condition, step, seed, episodes).map(|s| print!("{s}"))
+        }
+        Command::PushProbe { episodes, seed } => (|| {
+            for drop in [0.0, 0.006, 0.012, 0.018] {
+                let r = cog::scripted::drawer::push_drop_probe(drop, episodes, seed)?;
+                println!(
+                    "push_drop {:.3}: {} of {episodes} shut, {} of those past the front (below z 0.07); mean ee y when shut {:.4}",
+                    r.drop, r.shut, r.past_front, r.mean_shut_y
+                );
+            }
+            Ok(())
+        })(),
         Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, out } => {
             collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, &out)
         }

@@ -260,3 +260,53 @@ pub fn take_target(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec
     let g = randomised_grasp(rng, target, yaw, 0.03, 0.16);
     (finish(motion::grasp(&g), Grip::Close), Check::Event("target_taken"))
 }
+
+/// One `push_drop_probe` row: how many of the episodes' closes shut the drawer, and how many of
+/// those a straight descent then took past the front; the mean end-effector y when it shut.
+#[derive(Debug, Clone, Copy)]
+pub struct PushProbe {
+    pub drop: f64,
+    pub shut: usize,
+    pub past_front: usize,
+    pub mean_shut_y: f64,
+}
+
+/// From blocked 1, `episodes` scripted top-drawer closes (`top_drawer_close`, pushing `drop`
+/// below the push site) until the drawer shuts, each followed by the learned policies' move
+/// there, straight down and a little back (a = (0, −0.05, −0.72), fingers closed), for 25 steps:
+/// past the front means the end-effector got below z 0.07 (results/README.md, session 34).
+pub fn push_drop_probe(drop: f64, episodes: u64, seed: u64) -> anyhow::Result<PushProbe> {
+    use rand::SeedableRng;
+    let mut env = Environment::new(crate::env::TaskKind::Drawer, crate::env::ObsMode::State)?;
+    let ee = env.sim.model.site("ee")?;
+    let opts = Options { push_drop: drop, ..Default::default() };
+    let (mut shut, mut past_front, mut ys) = (0, 0, 0.0);
+    for k in 0..episodes {
+        let s = crate::data::collect::episode_seed(seed, k);
+        env.reset("blocked_top_open", s)?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(s);
+        let mut p = super::make_with("top_drawer_close", opts)?;
+        p.reset(&env, &mut rng);
+        let mut closed = false;
+        for _ in 0..40 {
+            let a = p.act(&env, &mut rng);
+            env.step(&a)?;
+            if motion::event(&env, "top_drawer_closed") > 0.5 {
+                closed = true;
+                break;
+            }
+        }
+        if !closed {
+            continue;
+        }
+        shut += 1;
+        ys += env.sim.data.site_xpos(ee)[1];
+        let mut a = [0f32; crate::env::ACTION_DIM];
+        (a[1], a[2], a[6]) = (-0.05, -0.72, -1.0);
+        for _ in 0..25 {
+            env.step(&a)?;
+        }
+        past_front += (env.sim.data.site_xpos(ee)[2] < 0.07) as usize;
+    }
+    Ok(PushProbe { drop, shut, past_front, mean_shut_y: ys / shut.max(1) as f64 })
+}
