@@ -362,6 +362,17 @@ struct Progress {
     result: CellResult,
 }
 
+impl Progress {
+    /// The record at `path`, or None where there is none; an unreadable one is an error naming it.
+    fn read(path: &Path) -> Result<Option<Progress>> {
+        if !path.exists() {
+            return Ok(None);
+        }
+        let pr = serde_json::from_slice(&std::fs::read(path)?).with_context(|| format!("{}: unreadable", path.display()))?;
+        Ok(Some(pr))
+    }
+}
+
 struct Cell {
     method: Method,
     seed: u64,
@@ -383,10 +394,9 @@ impl Cell {
     /// `extend`, a record of a shorter run (see `shorter_run`).
     fn finished(&self, loaded: &Loaded, extend: bool) -> Result<Option<CellResult>> {
         let p = self.result_path();
-        if !p.exists() {
+        let Some(mut pr) = Progress::read(&p)? else {
             return Ok(None);
-        }
-        let mut pr: Progress = serde_json::from_slice(&std::fs::read(&p)?).with_context(|| format!("{}: unreadable", p.display()))?;
+        };
         if self.admit(loaded, &pr, &p, extend)?.is_some() {
             return Ok(None);
         }
@@ -445,19 +455,13 @@ pub fn plan(loaded: &Loaded, extend: bool) -> Result<Vec<String>> {
     for &m in &cfg.methods {
         for &seed in &cfg.seeds {
             let cell = Cell::new(&out, m, seed);
-            let read = |p: &Path| -> Result<Option<Progress>> {
-                if !p.exists() {
-                    return Ok(None);
-                }
-                Ok(Some(serde_json::from_slice(&std::fs::read(p)?).with_context(|| format!("{}: unreadable", p.display()))?))
-            };
             let (result, progress) = (cell.result_path(), cell.dir.join("progress.json"));
-            let what = if let Some(pr) = read(&result)? {
+            let what = if let Some(pr) = Progress::read(&result)? {
                 match cell.admit(loaded, &pr, &result, extend)? {
                     None => "finished".to_string(),
                     Some(n) => format!("trained for {n} steps; extends to {} from its last checkpoint", cfg.training.gradient_steps),
                 }
-            } else if let Some(pr) = read(&progress)? {
+            } else if let Some(pr) = Progress::read(&progress)? {
                 let from = pr.result.steps;
                 match cell.admit(loaded, &pr, &progress, extend)? {
                     None => format!("resumes from step {from}"),
@@ -530,8 +534,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     let mut phase = 0usize;
     let mut learner = make_learner(loaded, cell.method, 0, cell.seed, obs_dim, &stats)?;
     // Resume from the last checkpoint, if its progress record agrees with it.
-    if progress_path.exists() {
-        let pr: Progress = serde_json::from_slice(&std::fs::read(&progress_path)?).with_context(|| format!("{}: unreadable", progress_path.display()))?;
+    if let Some(pr) = Progress::read(&progress_path)? {
         let shorter = cell.admit(sh.loaded, &pr, &progress_path, sh.extend)?;
         let ck = cell.dir.join(format!("phase{}.ckpt", pr.phase));
         learner = make_learner(loaded, cell.method, pr.phase, cell.seed, obs_dim, &stats)?;
