@@ -224,14 +224,14 @@ impl Options {
     /// Checks `push_drop`, naming the field as `field` (e.g. "data.prior.push_drop").
     pub fn validate_push_drop(&self, field: &str) -> Result<()> {
         if !(0.0..=MAX_PUSH_DROP).contains(&self.push_drop) {
-            anyhow::bail!("{field}: {} m is not in [0, {MAX_PUSH_DROP}] (lower, the fingers would push the top drawer's front below its middle)", self.push_drop);
+            anyhow::bail!("{field}: {} m is not in [0, {MAX_PUSH_DROP}] (lower, the fingers would pass under the top drawer's front)", self.push_drop);
         }
         Ok(())
     }
 }
 
-/// The largest `Options::push_drop` (m): 3 cm below the push site is 1 cm above the top drawer
-/// front's middle.
+/// The largest `Options::push_drop` (m): 3 cm below the push site (`mjcf/drawer.xml`, 30 mm
+/// above the drawer frame's origin) is the bottom edge of the top drawer's front (2 mm above it).
 pub const MAX_PUSH_DROP: f64 = 0.03;
 
 /// Whether policy `name` reads `Options::push_drop` (it closes the top drawer).
