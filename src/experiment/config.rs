@@ -228,6 +228,11 @@ pub struct LearnerConfig {
     /// `src/learn/actor_critic.rs`. Left out of the settings hash when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub policy_lr_decay: Option<crate::learn::actor_critic::LrDecay>,
+    /// `[learner.recycle_dormant]` (`every`, `threshold`): ReDo on the RL learners' actor (COG,
+    /// no prior data, BC-init's second phase, SAC; not BC). Not in the paper: see `Recycle` in
+    /// `src/learn/actor_critic.rs`. Left out of the settings hash when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recycle_dormant: Option<crate::learn::actor_critic::Recycle>,
 }
 
 impl LearnerConfig {
@@ -254,6 +259,7 @@ impl LearnerConfig {
             augment,
             advantage_bc,
             policy_lr_decay,
+            recycle_dormant,
         } = self.clone();
         let rl = method.is_rl();
         let cql = method.is_cql();
@@ -273,6 +279,7 @@ impl LearnerConfig {
             reward_shift: reward_shift.filter(|_| rl),
             bound_targets: bound_targets.filter(|_| rl),
             policy_lr_decay: policy_lr_decay.filter(|_| rl),
+            recycle_dormant: recycle_dormant.filter(|_| rl),
             // CQL only; BC-init's CQL starts from its cloned policy, without a warm start.
             cql_alpha: cql_alpha.filter(|_| cql),
             advantage_bc: advantage_bc.filter(|_| cql),
@@ -417,7 +424,7 @@ impl Loaded {
         whole.training.gradient_steps = steps;
         let mut without = whole.clone();
         let read = without.learner.read_by(method);
-        (without.learner.policy_lr_decay, without.learner.advantage_bc) = (read.policy_lr_decay, read.advantage_bc);
+        (without.learner.policy_lr_decay, without.learner.advantage_bc, without.learner.recycle_dormant) = (read.policy_lr_decay, read.advantage_bc, read.recycle_dormant);
         [whole, without, self.cell_config_with_steps(method, steps)].iter().any(|c| settings_hash(c).is_ok_and(|h| h == hash))
     }
 
@@ -568,6 +575,12 @@ impl Loaded {
             d.validate("learner.policy_lr_decay")?;
             if !c.methods.iter().any(|m| m.is_rl()) {
                 bail!("learner.policy_lr_decay: only the RL methods (cog, no_prior, bc_init, sac) read it, and methods has none of them");
+            }
+        }
+        if let Some(r) = &c.learner.recycle_dormant {
+            r.validate("learner.recycle_dormant")?;
+            if !c.methods.iter().any(|m| m.is_rl()) {
+                bail!("learner.recycle_dormant: only the RL methods (cog, no_prior, bc_init, sac) read it, and methods has none of them");
             }
         }
         if let Some(h) = &c.learner.hidden {

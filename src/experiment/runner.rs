@@ -135,12 +135,15 @@ impl Learner {
         Ok(match self {
             Learner::Ac(l) => {
                 let s = l.train_step(buf)?;
-                let mut v = vec![("q_data", s.q_data), ("bellman", s.bellman), ("policy_loss", s.policy_loss), ("alpha", s.alpha), ("log_pi", s.log_pi)];
+                let mut v = vec![("q_data", s.q_data), ("bellman", s.bellman), ("policy_loss", s.policy_loss), ("alpha", s.alpha), ("log_pi", s.log_pi), ("actor_units", s.actor_units)];
                 if let Some(q) = s.q_policy {
                     v.push(("q_policy", q));
                 }
                 if let Some(w) = s.adv_weight {
                     v.push(("adv_weight", w));
+                }
+                if let Some(n) = s.recycled {
+                    v.push(("actor_recycled", n));
                 }
                 if l.settings.cql_alpha.is_some() {
                     v.push(("cql_term", s.cql));
@@ -149,7 +152,7 @@ impl Learner {
             }
             Learner::Bc(l) => {
                 let s = l.train_step(buf)?;
-                vec![("bc_loss", s.loss), ("log_likelihood", s.log_likelihood)]
+                vec![("bc_loss", s.loss), ("log_likelihood", s.log_likelihood), ("actor_units", s.actor_units)]
             }
         })
     }
@@ -250,6 +253,7 @@ fn make_learner(loaded: &Loaded, method: Method, phase: usize, seed: u64, obs_di
                 $c.target_bounds = Some(loaded.return_range($c.discount));
             }
             $c.policy_lr_decay = l.policy_lr_decay;
+            $c.recycle_dormant = l.recycle_dormant;
         }};
     }
     match (method, phase) {
@@ -890,6 +894,7 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>
     l.load_checkpoint(&ck)?;
     let mut s = String::new();
     writeln!(s, "{} at step {} ({}): mean over episodes of min Q(s_t, a_t) [data action] / min Q(s_t, pi(s_t)) [policy]", cell.name(), l.step, ck.display())?;
+    writeln!(s, "{}", alive_units(&l, &[&prior, &task]))?;
     for (name, ds) in [("prior", &prior), ("task", &task)] {
         for ok in [true, false] {
             let eps: Vec<usize> = (0..ds.meta.episodes).filter(|&e| (ds.episode_success[e] != 0) == ok).collect();
@@ -1020,13 +1025,61 @@ fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> R
                     // Q on the segment from the policy's action (qp) to the data's (qd): a dip
                     // between them is a valley the actor's gradient cannot cross.
                     let inner: Vec<String> = [0.25, 0.5, 0.75].iter().map(|&w| format!("{:.1}", q_mean(&(&pi * (1.0 - w) + &a * w)))).collect();
-                    let _ = write!(s, " [|move| {:.2}/{:.2}, policy std {std:.2}, Q from policy to data action {qp:.1} {} {qd:.1}; mean action data {} / policy {}]", translation(&a), translation(&pi), inner.join(" "), mean_action(&a)?, mean_action(&pi)?);
+                    let _ = write!(s, " [|move| {:.2}/{:.2}, policy std {std:.2}, Q from policy to data action {qp:.1} {} {qd:.1}; mean action data {} / policy {}", translation(&a), translation(&pi), inner.join(" "), mean_action(&a)?, mean_action(&pi)?);
+                    if k == 0 {
+                        let _ = write!(s, "; {}", actor_internals(l, &o, &a, &pi));
+                    }
+                    s.push(']');
                 }
             }
             s.push('\n');
         }
     }
     Ok(s)
+}
+
+/// Per hidden layer of the actor, how many units are active (ReLU output > 0) at one state at
+/// least of the datasets: a unit active nowhere gets no gradient and is lost for good.
+fn alive_units(l: &crate::learn::actor_critic::ActorCritic, sets: &[&Dataset]) -> String {
+    let mut alive: Vec<Tensor> = Vec::new();
+    let mut rows = 0usize;
+    for ds in sets {
+        let n = ds.actions.len() / crate::env::ACTION_DIM;
+        rows += n;
+        for start in (0..n).step_by(16384) {
+            let idx: Vec<usize> = (start..(start + 16384).min(n)).collect();
+            let (o, _) = transitions(ds, &idx, l.device);
+            for (k, h) in tch::no_grad(|| l.policy.trunk.activations(&o)).iter().enumerate() {
+                let any = h.gt(0.0).any_dim(0, false);
+                match alive.get_mut(k) {
+                    Some(acc) => *acc = acc.logical_or(&any),
+                    None => alive.push(any),
+                }
+            }
+        }
+    }
+    let counts: Vec<String> = alive.iter().map(|a| format!("{}/{}", a.to_kind(tch::Kind::Int64).sum(tch::Kind::Int64).int64_value(&[]), a.size()[0])).collect();
+    format!("actor's hidden units active at one state at least of the data's {rows}, per layer: {}", counts.join(" "))
+}
+
+/// Why an actor may not move where its critic says it should: at states `o` with data actions `a`
+/// and policy actions `pi`, the mean number of each hidden layer's units that are active (ReLU
+/// output > 0) and the share of states where no unit of the last is (there the mean action is the
+/// output layer's bias alone, whatever the state), then the gradient of min Q with respect to the action at `pi`: its
+/// mean length and its mean cosine with `a − pi` (positive: the critic's gradient points the actor
+/// towards the data's action).
+fn actor_internals(l: &crate::learn::actor_critic::ActorCritic, o: &Tensor, a: &Tensor, pi: &Tensor) -> String {
+    let hs = tch::no_grad(|| l.policy.trunk.activations(o));
+    let active: Vec<String> = hs
+        .iter()
+        .map(|h| format!("{:.1}/{}", h.gt(0.0).to_kind(tch::Kind::Float).sum_dim_intlist(1, false, tch::Kind::Float).mean(tch::Kind::Float).double_value(&[]), h.size()[1]))
+        .collect();
+    let none_active = hs.last().map_or(0.0, |h| h.gt(0.0).any_dim(1, false).logical_not().to_kind(tch::Kind::Float).mean(tch::Kind::Float).double_value(&[]));
+    let g = l.q_min_action_grad(o, pi);
+    let d = a - pi;
+    let norm = |t: &Tensor| t.square().sum_dim_intlist(1, false, tch::Kind::Float).sqrt();
+    let cos = ((&g * &d).sum_dim_intlist(1, false, tch::Kind::Float) / (norm(&g) * norm(&d)).clamp_min(1e-12)).mean(tch::Kind::Float).double_value(&[]);
+    format!("actor's active units per layer {} (states with none in the last: {:.0} %), |dQ/da| at the policy's action {:.2}, its cosine with data - policy {cos:+.2}", active.join(" "), 100.0 * none_active, norm(&g).mean(tch::Kind::Float).double_value(&[]))
 }
 
 /// One prior policy's successful episodes step by step, counted back from each episode's script

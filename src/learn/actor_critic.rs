@@ -49,6 +49,10 @@ pub struct AcSettings {
     /// paper. Not in the paper: see [`LrDecay`].
     #[serde(default)]
     pub policy_lr_decay: Option<LrDecay>,
+    /// Recycle the actor's dormant units every so many steps; `None`: never, as the paper. Not
+    /// in the paper: see [`Recycle`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recycle_dormant: Option<Recycle>,
 }
 
 impl AcSettings {
@@ -98,6 +102,41 @@ impl LrDecay {
         }
         if !(self.final_lr.is_finite() && self.final_lr > 0.0) {
             bail!("{field}.final_lr: {} must be a positive learning rate", self.final_lr);
+        }
+        Ok(())
+    }
+}
+
+/// ReDo, "recycling dormant neurons" (Sokar, Agarwal, Castro, Evci, *The Dormant Neuron
+/// Phenomenon in Deep Reinforcement Learning*, ICML 2023), applied to the actor — not part of
+/// COG: every `every` gradient steps, at the step's batch of states, each hidden unit of the
+/// policy whose mean |activation| over the batch, divided by the mean over its layer, is at
+/// most `threshold` gets fresh incoming weights (drawn as at initialisation, from the learner's
+/// RNG) and zero outgoing weights, and its Adam moments are zeroed. The outputs are unchanged
+/// by the pass; the units can learn again.
+///
+/// Why it is here: the drawer's actors at the CPU scale's rate 1e-3 keep 1–4 of their last
+/// layer's 256 units active per state (a 12K-step probe: 154 per state after 1K steps, 18 after
+/// 5K; at 1e-4, 220), and where none or one is active the action is nearly the output biases —
+/// the hold still at the closed drawer's start of some seeds (results/README.md, session 35).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Recycle {
+    /// Gradient steps between passes (Sokar et al.: 1,000).
+    pub every: u64,
+    /// τ: units scoring at most this are recycled (Sokar et al.: 0.025 for value-based agents,
+    /// 0.1 for SAC; 0: only the units that no state of the batch activates).
+    pub threshold: f64,
+}
+
+impl Recycle {
+    /// Checks the values (`field` names them in the message).
+    pub fn validate(&self, field: &str) -> Result<()> {
+        if self.every == 0 {
+            bail!("{field}.every: must be at least 1 gradient step");
+        }
+        if !(self.threshold.is_finite() && (0.0..1.0).contains(&self.threshold)) {
+            bail!("{field}.threshold: {} must be in [0, 1) (a unit's mean activity relative to its layer's)", self.threshold);
         }
         Ok(())
     }
@@ -196,6 +235,10 @@ pub struct TrainStats {
     /// Mean weight min(exp(A/β), w_max) of the advantage-weighted BC term (`None` without it or
     /// during the BC warm start).
     pub adv_weight: Option<f64>,
+    /// Mean number of active units of the actor's last hidden layer per state of the batch.
+    pub actor_units: f64,
+    /// Actor units recycled at this step (`None` at steps without a recycling pass).
+    pub recycled: Option<f64>,
 }
 
 pub struct ActorCritic {
@@ -304,7 +347,7 @@ impl ActorCritic {
         let random_actions = uniform(&mut self.rng, &[b, a], 1.0, dev);
 
         // ---- policy sample ã ~ π(·|s) (reparameterised) and the α update ----
-        let pi_s = self.policy.dist(&obs);
+        let (pi_s, actor_units) = self.policy.dist_and_units(&obs);
         let (a_new, logp_new) = pi_s.sample(&eps_new);
         // J(α) = −E[log α · (log π(ã|s) + H̄)], H̄ = target entropy (SAC, Haarnoja et al. 2018b).
         let alpha_loss = -(&self.log_alpha * (logp_new.detach() + s.target_entropy)).mean(Kind::Float);
@@ -401,6 +444,11 @@ impl ActorCritic {
         // Soft target update θ̄ ← (1 − τ)θ̄ + τθ, every step.
         polyak(&self.target_packed, &self.opt_q.packed, s.tau);
         self.step += 1;
+        let recycle = s.recycle_dormant;
+        let recycled = match recycle {
+            Some(r) if self.step % r.every == 0 => Some(self.recycle_actor(&obs, r.threshold)?),
+            _ => None,
+        };
 
         Ok(TrainStats {
             step: self.step,
@@ -413,12 +461,50 @@ impl ActorCritic {
             log_pi: logp_new.mean(Kind::Float).double_value(&[]),
             q_policy,
             adv_weight,
+            actor_units,
+            recycled,
         })
+    }
+
+    /// One [`Recycle`] pass over the actor at the states `obs`; returns the number of units recycled.
+    fn recycle_actor(&mut self, obs: &Tensor, threshold: f64) -> Result<f64> {
+        let recycled = self.policy.recycle_dormant(&self.settings.net, obs, threshold, &mut self.rng);
+        let layers = recycled.len();
+        let mut total = 0;
+        for (k, units) in recycled.iter().enumerate() {
+            if units.size()[0] == 0 {
+                continue;
+            }
+            total += units.size()[0];
+            // Incoming weights (rows) and biases of layer k; outgoing weights (columns) of the next.
+            let mut reset = vec![(format!("policy/fc{k}/w"), 0), (format!("policy/fc{k}/b"), 0)];
+            if k + 1 < layers {
+                reset.push((format!("policy/fc{}/w", k + 1), 1));
+            } else {
+                reset.extend([("policy/mean/w".to_string(), 1), ("policy/log_std/w".to_string(), 1)]);
+            }
+            for (name, dim) in reset {
+                let Some(i) = self.policy_params.iter().position(|(n, _)| *n == name) else {
+                    bail!("recycling: the policy has no parameter `{name}`");
+                };
+                self.opt_policy.reset_moments(i, dim, units);
+            }
+        }
+        Ok(total as f64)
     }
 
     /// min(Q₁, Q₂)(s, a) without gradients ([B]).
     pub fn q_min(&self, obs: &Tensor, action: &Tensor) -> Tensor {
         tch::no_grad(|| self.q1.q(obs, action).minimum(&self.q2.q(obs, action)))
+    }
+
+    /// ∂ min(Q1, Q2)(s, a) / ∂a at the given actions ([B, A]): the direction the actor's
+    /// reparameterised gradient pushes each action (before the entropy term and the tanh).
+    pub fn q_min_action_grad(&self, obs: &Tensor, action: &Tensor) -> Tensor {
+        let a = action.detach().set_requires_grad(true);
+        let q = self.q1.q(obs, &a).minimum(&self.q2.q(obs, &a)).sum(tch::Kind::Float);
+        let g = Tensor::run_backward(&[q], &[&a], false, false);
+        g[0].detach()
     }
 
     /// V(s) of the advantage-weighted actor term without gradients ([B]); `None` without it.

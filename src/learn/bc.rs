@@ -57,6 +57,8 @@ pub struct BcStats {
     pub loss: f64,
     /// Mean log π(a|s) of the dataset actions.
     pub log_likelihood: f64,
+    /// Mean number of active units of the policy's last hidden layer per state of the batch.
+    pub actor_units: f64,
 }
 
 pub struct Bc {
@@ -101,7 +103,7 @@ impl Bc {
             _ => batch.obs.shallow_clone(),
         };
         let eps = randn(&mut self.rng, &[b, a], self.device);
-        let d = self.policy.dist(&obs);
+        let (d, actor_units) = self.policy.dist_and_units(&obs);
         let ll = d.log_prob(&batch.action).mean(Kind::Float);
         let loss = if self.cfg.entropy_weight != 0.0 {
             let (_, logp) = d.sample(&eps);
@@ -112,7 +114,7 @@ impl Bc {
         let g = grads(&loss, &self.params, false);
         self.opt.apply(&g);
         self.step += 1;
-        Ok(BcStats { step: self.step, loss: loss.double_value(&[]), log_likelihood: ll.double_value(&[]) })
+        Ok(BcStats { step: self.step, loss: loss.double_value(&[]), log_likelihood: ll.double_value(&[]), actor_units })
     }
 
     pub fn act_deterministic(&self, obs: &Tensor) -> Tensor {

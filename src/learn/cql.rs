@@ -2,7 +2,7 @@
 //! actor-critic core with the conservative term on, no entropy term in the backup, and a BC warm
 //! start. The loss itself is written out in [`super::actor_critic`].
 
-use super::actor_critic::{AcSettings, ActorCritic, AdvantageBc, LrDecay};
+use super::actor_critic::{AcSettings, ActorCritic, AdvantageBc, LrDecay, Recycle};
 use super::nets::NetConfig;
 use crate::device::DeviceChoice;
 use anyhow::Result;
@@ -48,6 +48,9 @@ pub struct CqlConfig {
     /// `None` (the paper: one rate). `Some`: the actor's rate falls linearly, not in the paper or
     /// the original code (see [`LrDecay`]).
     pub policy_lr_decay: Option<LrDecay>,
+    /// `None` (the paper). `Some`: the actor's dormant units are recycled (ReDo), not in the
+    /// paper or the original code (see [`Recycle`]).
+    pub recycle_dormant: Option<Recycle>,
 }
 
 impl Default for CqlConfig {
@@ -69,6 +72,7 @@ impl Default for CqlConfig {
             target_bounds: None,
             advantage_bc: None,
             policy_lr_decay: None,
+            recycle_dormant: None,
         }
     }
 }
@@ -91,6 +95,7 @@ impl CqlConfig {
             target_bounds: self.target_bounds,
             advantage_bc: self.advantage_bc,
             policy_lr_decay: self.policy_lr_decay,
+            recycle_dormant: self.recycle_dormant,
         }
     }
 }

@@ -433,6 +433,18 @@ impl Trunk {
         h
     }
 
+    /// Each hidden layer's output (after its ReLU), first layer first: what a diagnosis of
+    /// inactive units reads.
+    pub fn activations(&self, obs: &Tensor) -> Vec<Tensor> {
+        let mut h = features(&self.enc, &self.norm, obs);
+        let mut out = Vec::with_capacity(self.layers.len());
+        for l in &self.layers {
+            h = l.forward(&h).relu();
+            out.push(h.shallow_clone());
+        }
+        out
+    }
+
     /// `prefix/conv…` (pixels) and `prefix/fc{i}`.
     fn named(&self, prefix: &str, out: &mut Named) {
         if let Some(e) = &self.enc {
@@ -529,8 +541,58 @@ impl PolicyNet {
     }
 
     pub fn dist(&self, obs: &Tensor) -> Gaussian {
+        self.dist_and_units(obs).0
+    }
+
+    /// The Gaussian at `obs` and the mean number of the last hidden layer's units that are
+    /// active (ReLU output > 0) per state: the width the actor actually uses there (a state
+    /// where none is gets the output layers' biases, whatever the state).
+    pub fn dist_and_units(&self, obs: &Tensor) -> (Gaussian, f64) {
         let h = self.trunk.forward(obs);
-        Gaussian { mean: self.mean.forward(&h), log_std: self.log_std.forward(&h).clamp(LOG_STD_MIN, LOG_STD_MAX) }
+        let units = tch::no_grad(|| h.gt(0.0).sum(Kind::Float).double_value(&[])) / h.size()[0].max(1) as f64;
+        (Gaussian { mean: self.mean.forward(&h), log_std: self.log_std.forward(&h).clamp(LOG_STD_MIN, LOG_STD_MAX) }, units)
+    }
+
+    /// ReDo's recycling pass over the hidden layers (see `Recycle` in `actor_critic.rs`): at the
+    /// states `obs`, a unit whose mean |output| divided by its layer's mean is at most
+    /// `threshold` gets fresh incoming weights and bias (drawn from `rng` as at initialisation)
+    /// and zero outgoing weights, so the network's outputs do not change. Returns, per hidden
+    /// layer, the indices of the units recycled ([n], Int64).
+    pub fn recycle_dormant(&self, cfg: &NetConfig, obs: &Tensor, threshold: f64, rng: &mut ChaCha8Rng) -> Vec<Tensor> {
+        let init = cfg.fc_init();
+        let hs = tch::no_grad(|| self.trunk.activations(obs));
+        let mut out = Vec::with_capacity(hs.len());
+        for (k, h) in hs.iter().enumerate() {
+            let dormant = tch::no_grad(|| {
+                let score = h.abs().mean_dim(Some([0i64].as_slice()), false, Kind::Float);
+                let score = &score / score.mean(Kind::Float).clamp_min(1e-12);
+                score.le(threshold).nonzero().squeeze_dim(1)
+            });
+            let n = dormant.size()[0];
+            if n > 0 {
+                let layer = &self.trunk.layers[k];
+                let (inp, dev) = (layer.w.size()[1], layer.w.device());
+                let bound = if init.hidden_fanin { 1.0 / (inp as f64).sqrt() } else { init.hidden_w };
+                let w = uniform(rng, &[n, inp], bound, dev);
+                let b = match init.hidden_b {
+                    Some(c) => filled(&[n], c, dev),
+                    None => uniform(rng, &[n], bound, dev),
+                };
+                let outgoing: Vec<&Linear> = match self.trunk.layers.get(k + 1) {
+                    Some(next) => vec![next],
+                    None => vec![&self.mean, &self.log_std],
+                };
+                tch::no_grad(|| {
+                    let _ = layer.w.shallow_clone().index_copy_(0, &dormant, &w);
+                    let _ = layer.b.shallow_clone().index_copy_(0, &dormant, &b);
+                    for l in outgoing {
+                        let _ = l.w.shallow_clone().index_fill_(1, &dormant, 0.0);
+                    }
+                });
+            }
+            out.push(dormant);
+        }
+        out
     }
 
     pub fn named(&self, prefix: &str) -> Named {

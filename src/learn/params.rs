@@ -164,6 +164,16 @@ impl Adam {
         });
     }
 
+    /// Zeroes both moments of parameter `i`'s entries at `index` along `dim` (recycled units
+    /// start their statistics afresh, as ReDo resets them).
+    pub fn reset_moments(&mut self, i: usize, dim: i64, index: &Tensor) {
+        tch::no_grad(|| {
+            for buf in [&self.m, &self.v] {
+                let _ = self.packed.view(buf, i).index_fill_(dim, index, 0.0);
+            }
+        });
+    }
+
     /// The moments as named tensors (`prefix/m/i`, `prefix/v/i`, one per parameter) for a checkpoint.
     pub fn state(&self, prefix: &str) -> Named {
         let mut out = Vec::new();

@@ -1,7 +1,7 @@
 //! SAC (Haarnoja et al. 2018): the shared actor-critic core without the conservative term — the
 //! paper's "SAC" column of Table 1 (offline, it diverged there).
 
-use super::actor_critic::{AcSettings, ActorCritic, LrDecay};
+use super::actor_critic::{AcSettings, ActorCritic, LrDecay, Recycle};
 use super::nets::NetConfig;
 use crate::device::DeviceChoice;
 use anyhow::Result;
@@ -39,6 +39,8 @@ pub struct SacConfig {
     pub target_bounds: Option<(f64, f64)>,
     /// `None` (standard SAC); see `CqlConfig::policy_lr_decay`.
     pub policy_lr_decay: Option<LrDecay>,
+    /// `None` (standard SAC); see `CqlConfig::recycle_dormant`.
+    pub recycle_dormant: Option<Recycle>,
 }
 
 impl Default for SacConfig {
@@ -58,6 +60,7 @@ impl Default for SacConfig {
             bc_warmstart_steps: 0,
             target_bounds: None,
             policy_lr_decay: None,
+            recycle_dormant: None,
         }
     }
 }
@@ -80,6 +83,7 @@ impl SacConfig {
             target_bounds: self.target_bounds,
             advantage_bc: None,
             policy_lr_decay: self.policy_lr_decay,
+            recycle_dormant: self.recycle_dormant,
         }
     }
 }
