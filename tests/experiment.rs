@@ -449,6 +449,14 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
             "learner.policy_lr_decay",
             "only the RL methods",
         ),
+        (format!("{good}\n[learner.recycle_dormant]\nevery = 0\nthreshold = 0.1\n"), "learner.recycle_dormant.every", "at least 1"),
+        (format!("{good}\n[learner.recycle_dormant]\nevery = 100\nthreshold = 1.5\n"), "learner.recycle_dormant.threshold", "must be in [0, 1)"),
+        (format!("{good}\n[learner.recycle_dormant]\nevery = 100\n"), "learner.recycle_dormant", "missing field `threshold`"),
+        (
+            format!("{}\n[learner.recycle_dormant]\nevery = 100\nthreshold = 0.1\n", good.replace(r#"methods = ["cog"]"#, r#"methods = ["bc_all"]"#)),
+            "learner.recycle_dormant",
+            "only the RL methods",
+        ),
     ];
     for (i, (text, key, what)) in cases.iter().enumerate() {
         let p = dir.path().join(format!("bad{i}.toml"));

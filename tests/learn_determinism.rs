@@ -132,6 +132,58 @@ fn policy_lr_decay_follows_the_step_and_resumes() {
     assert_eq!(all_params(&full), all_params(&resumed));
 }
 
+/// ReDo on the actor: a pass leaves the policy's outputs as they were and revives a dead layer;
+/// runs with it are seeded (same seed, same run) and resume bit for bit from a checkpoint taken
+/// between passes.
+#[test]
+fn recycling_dormant_units_keeps_outputs_and_resumes() {
+    use cog::learn::actor_critic::Recycle;
+    use rand::SeedableRng;
+    cog::device::set_torch_threads(1);
+    assert!(Recycle { every: 0, threshold: 0.1 }.validate("x").unwrap_err().to_string().starts_with("x.every"));
+    assert!(Recycle { every: 5, threshold: 1.0 }.validate("x").unwrap_err().to_string().starts_with("x.threshold: 1"));
+
+    let l = Cql::new(&cfg()).unwrap();
+    let obs = tch::Tensor::from_slice(&[0.1f32, -0.2, 0.5, 0.3, -0.7, 0.9, 0.0, 0.0]).view([4, 2]);
+    // Kill the last hidden layer: every state gets the output layers' biases alone.
+    let last = l.policy.trunk.layers.last().unwrap();
+    tch::no_grad(|| {
+        let _ = last.b.shallow_clone().fill_(-100.0);
+    });
+    let (before, units) = l.policy.dist_and_units(&obs);
+    assert_eq!(units, 0.0);
+    let bias = l.policy.mean.b.detach().unsqueeze(0).expand([4, 2], false);
+    assert!(before.mean.allclose(&bias, 1e-6, 1e-7, false), "a dead layer's policy ignores the state");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let recycled = l.policy.recycle_dormant(&l.settings.net, &obs, 0.1, &mut rng);
+    assert_eq!(recycled.last().unwrap().size(), [32], "every unit of the dead layer is recycled");
+    let (after, units) = l.policy.dist_and_units(&obs);
+    assert!(units > 4.0, "the recycled layer is active again ({units} units per state)");
+    assert!(after.mean.allclose(&before.mean, 1e-6, 1e-7, false) && after.log_std.allclose(&before.log_std, 1e-6, 1e-7, false), "outputs unchanged by the pass");
+
+    let c = CqlConfig { recycle_dormant: Some(Recycle { every: 4, threshold: 0.5 }), ..cfg() };
+    let mut data = union(6);
+    let mut full = Cql::new(&c).unwrap();
+    let with = run(&mut full, &mut data, 12);
+    assert_eq!(with.iter().map(|s| s.recycled.is_some()).collect::<Vec<_>>(), (1..=12).map(|k| k % 4 == 0).collect::<Vec<_>>());
+    assert!(with.iter().filter_map(|s| s.recycled).any(|n| n > 0.0), "at threshold 0.5 some unit is recycled");
+    assert_eq!(with, run(&mut Cql::new(&c).unwrap(), &mut data, 12), "same seed, same run");
+    let plain = run(&mut Cql::new(&cfg()).unwrap(), &mut data, 12);
+    // The first pass comes after step 4's update (its record says how many units it took).
+    assert_eq!(&with[..3], &plain[..3], "before the first pass the runs agree");
+    assert_eq!(TrainStats { recycled: None, ..with[3].clone() }, plain[3]);
+    assert_ne!(&with[8..], &plain[8..], "after a pass they differ");
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("redo.ckpt");
+    let mut first = Cql::new(&c).unwrap();
+    run(&mut first, &mut data, 6);
+    first.save_checkpoint(&ck).unwrap();
+    let mut resumed = Cql::new(&CqlConfig { seed: 999, ..c.clone() }).unwrap();
+    resumed.load_checkpoint(&ck).unwrap();
+    assert_eq!(&with[6..], &run(&mut resumed, &mut data, 6)[..]);
+    assert_eq!(all_params(&full), all_params(&resumed));
+}
+
 #[test]
 fn bc_checkpoint_resume_is_identical() {
     cog::device::set_torch_threads(1);

@@ -417,8 +417,9 @@ impl Loaded {
     /// Whether a record of `method` carrying `hash` was computed with these settings but
     /// `training.gradient_steps = steps` (see `admits`). Of the whole config's hashes, records
     /// before session 34 also carry those of configs without the tables the method does not
-    /// read, `[learner.policy_lr_decay]` and `[learner.advantage_bc]` (absent tables are left
-    /// out of the hash): BC all's cells of a grid stay its cells when the grid adds the decay.
+    /// read, `[learner.policy_lr_decay]`, `[learner.advantage_bc]` and `[learner.recycle_dormant]`
+    /// (absent tables are left out of the hash): BC all's cells of a grid stay its cells when the
+    /// grid adds the decay.
     pub fn admits_with_steps(&self, method: Method, hash: &str, steps: u64) -> bool {
         let mut whole = self.config.clone();
         whole.training.gradient_steps = steps;
@@ -715,6 +716,7 @@ mod tests {
         };
         assert_eq!(methods(same(&load("cql_alpha = 5.0", ""))), methods(vec![BcAll, BcOracle, Sac]));
         assert_eq!(methods(same(&load("[learner.policy_lr_decay]\nfrom = 500\nto = 1000\nfinal_lr = 1e-5", ""))), methods(vec![BcAll, BcOracle]));
+        assert_eq!(methods(same(&load("[learner.recycle_dormant]\nevery = 100\nthreshold = 0.1", ""))), methods(vec![BcAll, BcOracle]));
         assert_eq!(methods(same(&load("[learner.advantage_bc]\nweight = 1.0\ntemperature = 1.0", ""))), methods(vec![BcAll, BcOracle, Sac]));
         assert_eq!(methods(same(&load("reward_scale = 6.0", ""))), methods(vec![BcAll, BcOracle]));
         assert_eq!(methods(same(&load("bc_entropy_weight = 0.1", ""))), methods(vec![Cog, NoPrior, Sac]));

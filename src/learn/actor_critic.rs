@@ -115,17 +115,18 @@ impl LrDecay {
 /// RNG) and zero outgoing weights, and its Adam moments are zeroed. The outputs are unchanged
 /// by the pass; the units can learn again.
 ///
-/// Why it is here: the drawer's actors at the CPU scale's rate 1e-3 keep 1–4 of their last
-/// layer's 256 units active per state (a 12K-step probe: 154 per state after 1K steps, 18 after
-/// 5K; at 1e-4, 220), and where none or one is active the action is nearly the output biases —
-/// the hold still at the closed drawer's start of some seeds (results/README.md, session 35).
+/// Why it is here: the drawer's trained actors keep 1–4 of their last layer's 256 units active
+/// per state (a 12K-step probe at the CPU scale's rate 1e-3: 154 per state after 1K steps, 18
+/// after 5K, 7 after 12K; at 1e-4 the fall starts later, 208 at 7K, 106 at 12K), and where none
+/// or one is active the action is nearly the output biases whatever the state — the hold still
+/// at the closed drawer's start of some seeds (results/README.md, session 35).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Recycle {
-    /// Gradient steps between passes (Sokar et al.: 1,000).
+    /// Gradient steps between passes.
     pub every: u64,
-    /// τ: units scoring at most this are recycled (Sokar et al.: 0.025 for value-based agents,
-    /// 0.1 for SAC; 0: only the units that no state of the batch activates).
+    /// τ: units scoring at most this are recycled (0: only the units that no state of the batch
+    /// activates).
     pub threshold: f64,
 }
 
