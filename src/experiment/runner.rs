@@ -1038,28 +1038,40 @@ fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> R
     Ok(s)
 }
 
-/// Per hidden layer of the actor, how many units are active (ReLU output > 0) at one state at
-/// least of the datasets: a unit active nowhere gets no gradient and is lost for good.
+/// Per hidden layer of the actor and of Q₁ (at the data's actions), how many units are active
+/// (ReLU output > 0) at one state at least of the datasets — a unit active nowhere gets no
+/// gradient and is lost for good — and how many are active per state on average.
 fn alive_units(l: &crate::learn::actor_critic::ActorCritic, sets: &[&Dataset]) -> String {
-    let mut alive: Vec<Tensor> = Vec::new();
+    // Per network: per layer (units active somewhere, sum over rows of active units).
+    let mut acc: [Vec<(Tensor, f64)>; 2] = [Vec::new(), Vec::new()];
     let mut rows = 0usize;
     for ds in sets {
         let n = ds.actions.len() / crate::env::ACTION_DIM;
         rows += n;
         for start in (0..n).step_by(16384) {
             let idx: Vec<usize> = (start..(start + 16384).min(n)).collect();
-            let (o, _) = transitions(ds, &idx, l.device);
-            for (k, h) in tch::no_grad(|| l.policy.trunk.activations(&o)).iter().enumerate() {
-                let any = h.gt(0.0).any_dim(0, false);
-                match alive.get_mut(k) {
-                    Some(acc) => *acc = acc.logical_or(&any),
-                    None => alive.push(any),
+            let (o, a) = transitions(ds, &idx, l.device);
+            let nets = tch::no_grad(|| [l.policy.trunk.activations(&o), l.q1.activations(&o, &a)]);
+            for (net, hs) in acc.iter_mut().zip(nets) {
+                for (k, h) in hs.iter().enumerate() {
+                    let on = h.gt(0.0);
+                    let (any, count) = (on.any_dim(0, false), on.sum(tch::Kind::Float).double_value(&[]));
+                    match net.get_mut(k) {
+                        Some((alive, total)) => {
+                            *alive = alive.logical_or(&any);
+                            *total += count;
+                        }
+                        None => net.push((any, count)),
+                    }
                 }
             }
         }
     }
-    let counts: Vec<String> = alive.iter().map(|a| format!("{}/{}", a.to_kind(tch::Kind::Int64).sum(tch::Kind::Int64).int64_value(&[]), a.size()[0])).collect();
-    format!("actor's hidden units active at one state at least of the data's {rows}, per layer: {}", counts.join(" "))
+    let show = |net: &[(Tensor, f64)]| {
+        let v: Vec<String> = net.iter().map(|(a, total)| format!("{}/{} ({:.1} per state)", a.to_kind(tch::Kind::Int64).sum(tch::Kind::Int64).int64_value(&[]), a.size()[0], total / rows.max(1) as f64)).collect();
+        v.join(", ")
+    };
+    format!("hidden units active at one state at least of the data's {rows}, per layer: actor {}; Q1 at the data's actions {}", show(&acc[0]), show(&acc[1]))
 }
 
 /// Why an actor may not move where its critic says it should: at states `o` with data actions `a`

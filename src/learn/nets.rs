@@ -364,6 +364,17 @@ impl QNet {
         self.out.forward(&h).view([k, b])
     }
 
+    /// Each hidden layer's output (after its ReLU) at one action per state, first layer first.
+    pub fn activations(&self, obs: &Tensor, action: &Tensor) -> Vec<Tensor> {
+        let mut h = (self.obs_part(&self.features(obs)) + action.matmul(&self.w_act.tr())).relu();
+        let mut out = vec![h.shallow_clone()];
+        for l in &self.layers {
+            h = l.forward(&h).relu();
+            out.push(h.shallow_clone());
+        }
+        out
+    }
+
     /// Q(s, a) for one action per state ([B, A] → [B]).
     pub fn q(&self, obs: &Tensor, action: &Tensor) -> Tensor {
         let op = self.obs_part(&self.features(obs));
