@@ -1076,10 +1076,10 @@ fn alive_units(l: &crate::learn::actor_critic::ActorCritic, sets: &[&Dataset]) -
 
 /// Why an actor may not move where its critic says it should: at states `o` with data actions `a`
 /// and policy actions `pi`, the mean number of each hidden layer's units that are active (ReLU
-/// output > 0) and the share of states where no unit of the last is (there the mean action is the
-/// output layer's bias alone, whatever the state), then the gradient of min Q with respect to the action at `pi`: its
-/// mean length and its mean cosine with `a − pi` (positive: the critic's gradient points the actor
-/// towards the data's action).
+/// output > 0) and the share of states where no unit of the last is (there the mean action is
+/// the output layer's bias alone, whatever the state), then the gradient of min Q with respect
+/// to the action at `pi`: its mean length and its mean cosine with `a − pi` (positive: the
+/// critic's gradient points the actor towards the data's action).
 fn actor_internals(l: &crate::learn::actor_critic::ActorCritic, o: &Tensor, a: &Tensor, pi: &Tensor) -> String {
     let hs = tch::no_grad(|| l.policy.trunk.activations(o));
     let active: Vec<String> = hs

@@ -115,7 +115,7 @@ impl LrDecay {
 /// RNG) and zero outgoing weights, and its Adam moments are zeroed. The outputs are unchanged
 /// by the pass; the units can learn again.
 ///
-/// Why it is here: the drawer's trained actors keep 1–4 of their last layer's 256 units active
+/// Why it is here: the drawer's trained actors keep 1–5 of their last layer's 256 units active
 /// per state (a 12K-step probe at the CPU scale's rate 1e-3: 154 per state after 1K steps, 18
 /// after 5K, 7 after 12K; at 1e-4 the fall starts later, 208 at 7K, 106 at 12K), and where none
 /// or one is active the action is nearly the output biases whatever the state — the hold still
