@@ -164,7 +164,11 @@ enum Command {
     /// the mean of min(Q1, Q2) at each step of the scripts for the dataset's action and for the
     /// policy's action. If value propagates from the task data into the prior data, the prior's
     /// successful episodes should rise towards the task's start values and stand above the failed
-    /// ones. Reads the run's config, datasets and the cell's last checkpoint.
+    /// ones. Also the networks' health: how many hidden units of the actor and of Q1 are active
+    /// anywhere in the data and per state, and at each prior skill's first step the actor's active
+    /// units and the critic's gradient at the policy's action (an actor whose last layer has one
+    /// unit or none left at a state cannot follow its critic there). Reads the run's config,
+    /// datasets and the cell's last checkpoint.
     QProfile {
         /// The experiment config the run used.
         config: PathBuf,
