@@ -14,6 +14,20 @@ fn run(l: &mut Cql, data: &mut InMemory, n: usize) -> Vec<TrainStats> {
     (0..n).map(|_| l.train_step(data).unwrap()).collect()
 }
 
+/// A learner trained `first` steps, checkpointed to `ck`, loaded into a fresh learner of
+/// another seed (whose own initialisation the load overwrites) and trained `rest` more steps:
+/// the resumed learner and the stats of its `rest` steps.
+fn resumed(c: &CqlConfig, data: &mut InMemory, ck: &std::path::Path, first: usize, rest: usize) -> (Cql, Vec<TrainStats>) {
+    let mut l = Cql::new(c).unwrap();
+    run(&mut l, data, first);
+    l.save_checkpoint(ck).unwrap();
+    drop(l);
+    let mut r = Cql::new(&CqlConfig { seed: 999, ..c.clone() }).unwrap();
+    r.load_checkpoint(ck).unwrap();
+    let stats = run(&mut r, data, rest);
+    (r, stats)
+}
+
 fn all_params(l: &Cql) -> Vec<Vec<f32>> {
     let mut v = l.policy.named("p");
     v.extend(l.q1.named("q1"));
@@ -42,13 +56,7 @@ fn checkpoint_resume_is_bitwise_identical() {
     let mut d = union(2);
     let mut full = Cql::new(&cfg()).unwrap();
     let straight = run(&mut full, &mut d, 12);
-    let mut first = Cql::new(&cfg()).unwrap();
-    run(&mut first, &mut d, 4);
-    first.save_checkpoint(&ck).unwrap();
-    drop(first);
-    let mut resumed = Cql::new(&CqlConfig { seed: 999, ..cfg() }).unwrap(); // init overwritten by the load
-    resumed.load_checkpoint(&ck).unwrap();
-    let rest = run(&mut resumed, &mut d, 8);
+    let (resumed, rest) = resumed(&cfg(), &mut d, &ck, 4, 8);
     assert_eq!(&straight[4..], &rest[..]);
     assert_eq!(all_params(&full), all_params(&resumed));
 
@@ -79,12 +87,7 @@ fn checkpoint_resume_with_advantage_bc_is_bitwise_identical() {
     let mut full = Cql::new(&c).unwrap();
     let straight = run(&mut full, &mut d, 12);
     assert!(straight[..5].iter().all(|s| s.adv_weight.is_none()) && straight[5..].iter().all(|s| s.adv_weight.is_some()), "the term starts after the BC warm start");
-    let mut first = Cql::new(&c).unwrap();
-    run(&mut first, &mut d, 6);
-    first.save_checkpoint(&ck).unwrap();
-    let mut resumed = Cql::new(&CqlConfig { seed: 999, ..c.clone() }).unwrap();
-    resumed.load_checkpoint(&ck).unwrap();
-    let rest = run(&mut resumed, &mut d, 6);
+    let (resumed, rest) = resumed(&c, &mut d, &ck, 6, 6);
     assert_eq!(&straight[6..], &rest[..]);
     let obs = states_of(&d, 8);
     assert!(full.value(&obs).unwrap().equal(&resumed.value(&obs).unwrap()));
@@ -123,12 +126,8 @@ fn policy_lr_decay_follows_the_step_and_resumes() {
 
     let dir = tempfile::tempdir().unwrap();
     let ck = dir.path().join("decay.ckpt");
-    let mut first = Cql::new(&c).unwrap();
-    run(&mut first, &mut data, 8);
-    first.save_checkpoint(&ck).unwrap();
-    let mut resumed = Cql::new(&CqlConfig { seed: 999, ..c.clone() }).unwrap();
-    resumed.load_checkpoint(&ck).unwrap();
-    assert_eq!(&decayed[8..], &run(&mut resumed, &mut data, 4)[..]);
+    let (resumed, rest) = resumed(&c, &mut data, &ck, 8, 4);
+    assert_eq!(&decayed[8..], &rest[..]);
     assert_eq!(all_params(&full), all_params(&resumed));
 }
 
@@ -175,12 +174,8 @@ fn recycling_dormant_units_keeps_outputs_and_resumes() {
     assert_ne!(&with[8..], &plain[8..], "after a pass they differ");
     let dir = tempfile::tempdir().unwrap();
     let ck = dir.path().join("redo.ckpt");
-    let mut first = Cql::new(&c).unwrap();
-    run(&mut first, &mut data, 6);
-    first.save_checkpoint(&ck).unwrap();
-    let mut resumed = Cql::new(&CqlConfig { seed: 999, ..c.clone() }).unwrap();
-    resumed.load_checkpoint(&ck).unwrap();
-    assert_eq!(&with[6..], &run(&mut resumed, &mut data, 6)[..]);
+    let (resumed, rest) = resumed(&c, &mut data, &ck, 6, 6);
+    assert_eq!(&with[6..], &rest[..]);
     assert_eq!(all_params(&full), all_params(&resumed));
 }
 
