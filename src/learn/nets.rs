@@ -552,16 +552,22 @@ impl PolicyNet {
     }
 
     pub fn dist(&self, obs: &Tensor) -> Gaussian {
-        self.dist_and_units(obs).0
+        self.gaussian(&self.trunk.forward(obs))
     }
 
     /// The Gaussian at `obs` and the mean number of the last hidden layer's units that are
     /// active (ReLU output > 0) per state: the width the actor actually uses there (a state
-    /// where none is gets the output layers' biases, whatever the state).
+    /// where none is gets the output layers' biases, whatever the state). For the training
+    /// steps; `dist` (acting, evaluation) does not count.
     pub fn dist_and_units(&self, obs: &Tensor) -> (Gaussian, f64) {
         let h = self.trunk.forward(obs);
         let units = tch::no_grad(|| h.gt(0.0).sum(Kind::Float).double_value(&[])) / h.size()[0].max(1) as f64;
-        (Gaussian { mean: self.mean.forward(&h), log_std: self.log_std.forward(&h).clamp(LOG_STD_MIN, LOG_STD_MAX) }, units)
+        (self.gaussian(&h), units)
+    }
+
+    /// The heads on the last hidden layer's output `h`.
+    fn gaussian(&self, h: &Tensor) -> Gaussian {
+        Gaussian { mean: self.mean.forward(h), log_std: self.log_std.forward(h).clamp(LOG_STD_MIN, LOG_STD_MAX) }
     }
 
     /// ReDo's recycling pass over the hidden layers (see `Recycle` in `actor_critic.rs`): at the
@@ -582,20 +588,15 @@ impl PolicyNet {
             let n = dormant.size()[0];
             if n > 0 {
                 let layer = &self.trunk.layers[k];
-                let (inp, dev) = (layer.w.size()[1], layer.w.device());
-                let bound = if init.hidden_fanin { 1.0 / (inp as f64).sqrt() } else { init.hidden_w };
-                let w = uniform(rng, &[n, inp], bound, dev);
-                let b = match init.hidden_b {
-                    Some(c) => filled(&[n], c, dev),
-                    None => uniform(rng, &[n], bound, dev),
-                };
+                // n fresh units drawn as `Trunk::new` draws a layer's.
+                let fresh = hidden_layer(rng, &init, layer.w.size()[1], n, layer.w.device());
                 let outgoing: Vec<&Linear> = match self.trunk.layers.get(k + 1) {
                     Some(next) => vec![next],
                     None => vec![&self.mean, &self.log_std],
                 };
                 tch::no_grad(|| {
-                    let _ = layer.w.shallow_clone().index_copy_(0, &dormant, &w);
-                    let _ = layer.b.shallow_clone().index_copy_(0, &dormant, &b);
+                    let _ = layer.w.shallow_clone().index_copy_(0, &dormant, &fresh.w);
+                    let _ = layer.b.shallow_clone().index_copy_(0, &dormant, &fresh.b);
                     for l in outgoing {
                         let _ = l.w.shallow_clone().index_fill_(1, &dormant, 0.0);
                     }
