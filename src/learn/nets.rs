@@ -44,6 +44,13 @@ pub enum NetConfig {
         /// Standardisation of the inputs by the training data's statistics (`None`: raw).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         norm: Option<ObsNorm>,
+        /// Layer normalisation (Ba et al., 2016) of the policy's hidden pre-activations, with a
+        /// learned gain and bias per unit: Linear → LayerNorm → ReLU. Not in the paper or the
+        /// original code (false there); it keeps a share of every hidden layer active at each
+        /// state, which the drawer's actors lose at its actor rate (results/README.md, session
+        /// 36). The Q-functions are unchanged.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        actor_layer_norm: bool,
     },
 }
 
@@ -101,7 +108,11 @@ impl NetConfig {
         NetConfig::Pixels { augment: true, crop_pad: 4 }
     }
     pub fn state(obs_dim: i64) -> Self {
-        NetConfig::State { obs_dim, hidden: mlp_default(), norm: None }
+        NetConfig::State { obs_dim, hidden: mlp_default(), norm: None, actor_layer_norm: false }
+    }
+    /// Whether the policy's hidden layers are layer-normalised (state MLPs only).
+    pub fn actor_layer_norm(&self) -> bool {
+        matches!(self, NetConfig::State { actor_layer_norm: true, .. })
     }
     /// (mean, 1/std) tensors of the input standardisation, if any.
     fn norm_tensors(&self, dev: Device) -> Option<(Tensor, Tensor)> {
@@ -417,10 +428,14 @@ pub struct Trunk {
     pub enc: Option<ConvEncoder>,
     norm: Option<(Tensor, Tensor)>,
     pub layers: Vec<Linear>,
+    /// Per hidden layer, the layer norm's gain and bias (empty: no layer norm).
+    pub layer_norms: Vec<(Tensor, Tensor)>,
 }
 
 impl Trunk {
-    fn new(cfg: &NetConfig, init: &FcInit, rng: &mut ChaCha8Rng, dev: Device) -> Self {
+    /// `layer_norm`: each hidden layer is Linear → LayerNorm (gain 1, bias 0 at the start, as
+    /// `torch.nn.LayerNorm`) → ReLU.
+    fn new(cfg: &NetConfig, init: &FcInit, layer_norm: bool, rng: &mut ChaCha8Rng, dev: Device) -> Self {
         let enc = cfg.is_pixels().then(|| ConvEncoder::new(rng, dev));
         let mut layers = Vec::new();
         let mut inp = feature_dim(cfg);
@@ -428,7 +443,21 @@ impl Trunk {
             layers.push(hidden_layer(rng, init, inp, h, dev));
             inp = h;
         }
-        Trunk { enc, norm: cfg.norm_tensors(dev), layers }
+        let layer_norms = if layer_norm {
+            cfg.hidden().iter().map(|&h| (leaf(filled(&[h], 1.0, dev)), leaf(filled(&[h], 0.0, dev)))).collect()
+        } else {
+            Vec::new()
+        };
+        Trunk { enc, norm: cfg.norm_tensors(dev), layers, layer_norms }
+    }
+
+    /// Hidden layer `i` on its input: ReLU(Linear(x)), or ReLU(LayerNorm(Linear(x))).
+    fn hidden(&self, i: usize, x: &Tensor) -> Tensor {
+        let y = self.layers[i].forward(x);
+        match self.layer_norms.get(i) {
+            Some((g, b)) => y.layer_norm([g.size()[0]], Some(g), Some(b), 1e-5, false).relu(),
+            None => y.relu(),
+        }
     }
 
     /// Width of the last hidden layer.
@@ -438,8 +467,8 @@ impl Trunk {
 
     fn forward(&self, obs: &Tensor) -> Tensor {
         let mut h = features(&self.enc, &self.norm, obs);
-        for l in &self.layers {
-            h = l.forward(&h).relu();
+        for i in 0..self.layers.len() {
+            h = self.hidden(i, &h);
         }
         h
     }
@@ -449,20 +478,24 @@ impl Trunk {
     pub fn activations(&self, obs: &Tensor) -> Vec<Tensor> {
         let mut h = features(&self.enc, &self.norm, obs);
         let mut out = Vec::with_capacity(self.layers.len());
-        for l in &self.layers {
-            h = l.forward(&h).relu();
+        for i in 0..self.layers.len() {
+            h = self.hidden(i, &h);
             out.push(h.shallow_clone());
         }
         out
     }
 
-    /// `prefix/conv…` (pixels) and `prefix/fc{i}`.
+    /// `prefix/conv…` (pixels), `prefix/fc{i}` and, with layer norm, `prefix/ln{i}`.
     fn named(&self, prefix: &str, out: &mut Named) {
         if let Some(e) = &self.enc {
             e.named(prefix, out);
         }
         for (i, l) in self.layers.iter().enumerate() {
             l.named(&format!("{prefix}/fc{i}"), out);
+        }
+        for (i, (g, b)) in self.layer_norms.iter().enumerate() {
+            out.push((format!("{prefix}/ln{i}/g"), g.shallow_clone()));
+            out.push((format!("{prefix}/ln{i}/b"), b.shallow_clone()));
         }
     }
 }
@@ -477,7 +510,7 @@ pub struct VNet {
 impl VNet {
     pub fn new(cfg: &NetConfig, rng: &mut ChaCha8Rng, dev: Device) -> Self {
         let init = cfg.fc_init();
-        let trunk = Trunk::new(cfg, &init, rng, dev);
+        let trunk = Trunk::new(cfg, &init, false, rng, dev);
         let out = Linear::new(rng, trunk.width(cfg), 1, init.last_w, None, dev);
         VNet { trunk, out }
     }
@@ -544,7 +577,7 @@ impl Gaussian {
 impl PolicyNet {
     pub fn new(cfg: &NetConfig, act_dim: i64, rng: &mut ChaCha8Rng, dev: Device) -> Self {
         let init = cfg.fc_init();
-        let trunk = Trunk::new(cfg, &init, rng, dev);
+        let trunk = Trunk::new(cfg, &init, cfg.actor_layer_norm(), rng, dev);
         let inp = trunk.width(cfg);
         let mean = Linear::new(rng, inp, act_dim, init.last_w, None, dev);
         let log_std = Linear::new(rng, inp, act_dim, init.last_w, None, dev);
@@ -573,8 +606,9 @@ impl PolicyNet {
     /// ReDo's recycling pass over the hidden layers (see `Recycle` in `actor_critic.rs`): at the
     /// states `obs`, a unit whose mean |output| divided by its layer's mean is at most
     /// `threshold` gets fresh incoming weights and bias (drawn from `rng` as at initialisation)
-    /// and zero outgoing weights, so the network's outputs do not change. Returns, per hidden
-    /// layer, the indices of the units recycled ([n], Int64).
+    /// and zero outgoing weights, so the network's outputs do not change (without layer norm:
+    /// a layer norm's statistics mix the units, so the config refuses the two together).
+    /// Returns, per hidden layer, the indices of the units recycled ([n], Int64).
     pub fn recycle_dormant(&self, cfg: &NetConfig, obs: &Tensor, threshold: f64, rng: &mut ChaCha8Rng) -> Vec<Tensor> {
         let init = cfg.fc_init();
         let hs = tch::no_grad(|| self.trunk.activations(obs));
