@@ -7,7 +7,7 @@ use learn_support::*;
 
 fn cfg() -> CqlConfig {
     // bc_warmstart_steps 5 so the 12-step runs cross from the BC phase into the Q phase.
-    CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None }, act_dim: 2, seed: 11, batch_size: 64, bc_warmstart_steps: 5, ..Default::default() }
+    CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None }, act_dim: 2, seed: 11, batch_size: 64, bc_warmstart_steps: 5, ..Default::default() }
 }
 
 fn run(l: &mut Cql, data: &mut InMemory, n: usize) -> Vec<TrainStats> {
@@ -66,11 +66,11 @@ fn checkpoint_resume_is_bitwise_identical() {
 
     // Same layers, other observation statistics (datasets collected again): an error that says so.
     let norm = Some(ObsNorm { mean: vec![0.5, 0.5], std: vec![2.0, 2.0] });
-    let mut other = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm }, ..cfg() }).unwrap();
+    let mut other = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm, actor_layer_norm: None }, ..cfg() }).unwrap();
     let e = other.load_checkpoint(&ck).unwrap_err().to_string();
     assert!(e.contains("observation statistics") && e.contains("cql.ckpt"), "{e}");
     // Other layers: the general error.
-    let mut wider = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![64, 64], norm: None }, ..cfg() }).unwrap();
+    let mut wider = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![64, 64], norm: None, actor_layer_norm: None }, ..cfg() }).unwrap();
     let e = wider.load_checkpoint(&ck).unwrap_err().to_string();
     assert!(e.contains("networks differ"), "{e}");
 }
@@ -179,12 +179,66 @@ fn recycling_dormant_units_keeps_outputs_and_resumes() {
     assert_eq!(all_params(&full), all_params(&resumed));
 }
 
+/// The layer-normalised actors (`actor_layer_norm`): a bias shift of the linear layer cannot
+/// silence their layers (the affine one's own bias can; the plain one has none), each trains, is
+/// seeded, resumes bit for bit, and its policy file loads alone.
+#[test]
+fn layer_normalised_actors_keep_their_units_and_resume() {
+    use cog::learn::nets::LayerNormKind::{self, Affine, Plain};
+    cog::device::set_torch_threads(1);
+    let with = |k: LayerNormKind| CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: Some(k) }, ..cfg() };
+    let obs = tch::Tensor::from_slice(&[0.1f32, -0.2, 0.5, 0.3, -0.7, 0.9, 0.0, 0.0]).view([4, 2]);
+    let silence = |l: &Cql| {
+        tch::no_grad(|| {
+            let _ = l.policy.trunk.layers.last().unwrap().b.shallow_clone().fill_(-100.0);
+        })
+    };
+    let plain = Cql::new(&cfg()).unwrap();
+    silence(&plain);
+    assert_eq!(plain.policy.dist_and_units(&obs).1, 0.0, "a bias of −100 silences the paper's layer");
+    let names = |l: &Cql| l.policy.named("policy").into_iter().map(|(k, _)| k).filter(|k| k.contains("/ln")).count();
+    assert_eq!(names(&plain), 0);
+    for (kind, ln_params) in [(Affine, 4), (Plain, 0)] {
+        let c = with(kind);
+        let l = Cql::new(&c).unwrap();
+        assert_eq!(names(&l), ln_params, "{kind:?}");
+        silence(&l);
+        let units = l.policy.dist_and_units(&obs).1;
+        assert!((4.0..=28.0).contains(&units), "{kind:?}: the normalised layer keeps a share of its 32 units ({units} per state)");
+        if kind == Affine {
+            tch::no_grad(|| {
+                let _ = l.policy.trunk.layer_norms[1].1.shallow_clone().fill_(-100.0);
+            });
+            assert_eq!(l.policy.dist_and_units(&obs).1, 0.0, "the affine norm's own bias can silence it");
+        }
+
+        let mut data = union(6);
+        let mut full = Cql::new(&c).unwrap();
+        let straight = run(&mut full, &mut data, 10);
+        assert!(straight.iter().all(|s| s.actor_units > 4.0), "{kind:?}: {:?}", straight.iter().map(|s| s.actor_units).collect::<Vec<_>>());
+        assert_eq!(straight, run(&mut Cql::new(&c).unwrap(), &mut data, 10), "same seed, same run");
+        assert_ne!(straight, run(&mut Cql::new(&cfg()).unwrap(), &mut data, 10), "the layer norm changes the run");
+        let dir = tempfile::tempdir().unwrap();
+        let ck = dir.path().join("ln.ckpt");
+        let (resumed, rest) = resumed(&c, &mut data, &ck, 4, 6);
+        assert_eq!(&straight[4..], &rest[..]);
+        assert_eq!(all_params(&full), all_params(&resumed));
+        let e = Cql::new(&cfg()).unwrap().load_checkpoint(&ck).unwrap_err().to_string();
+        assert!(e.contains("networks differ"), "{e}");
+
+        let pf = dir.path().join("ln.policy");
+        full.save_policy(&pf).unwrap();
+        let s = states_of(&data, 16);
+        assert!(Policy::load(&pf).unwrap().act_batch(&s, true).equal(&full.act_deterministic(&s)), "{kind:?}");
+    }
+}
+
 #[test]
 fn bc_checkpoint_resume_is_identical() {
     cog::device::set_torch_threads(1);
     let dir = tempfile::tempdir().unwrap();
     let ck = dir.path().join("bc.ckpt");
-    let c = BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None }, act_dim: 2, batch_size: 64, entropy_weight: 0.1, ..Default::default() };
+    let c = BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None }, act_dim: 2, batch_size: 64, entropy_weight: 0.1, ..Default::default() };
     let mut d = union(3);
     let mut full = Bc::new(&c).unwrap();
     let straight: Vec<_> = (0..8).map(|_| full.train_step(&mut d).unwrap()).collect();
@@ -205,7 +259,7 @@ fn policy_file_loads_alone_and_bc_init() {
     let dir = tempfile::tempdir().unwrap();
     let pf = dir.path().join("bc.policy");
     let mut d = union(4);
-    let mut bc = Bc::new(&BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None }, act_dim: 2, batch_size: 64, ..Default::default() }).unwrap();
+    let mut bc = Bc::new(&BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None }, act_dim: 2, batch_size: 64, ..Default::default() }).unwrap();
     for _ in 0..20 {
         bc.train_step(&mut d).unwrap();
     }

@@ -216,11 +216,11 @@ pub struct LearnerConfig {
     pub hidden: Option<Vec<i64>>,
     /// Random-crop augmentation of the image network.
     pub augment: Option<bool>,
-    /// Layer-normalise the policy's hidden layers (state MLPs; every method's policy; default
-    /// false, the paper's network). Not in the paper: see `actor_layer_norm` in
+    /// `"affine"` or `"plain"`: layer-normalise the policy's hidden layers (state MLPs; every
+    /// method's policy). Absent: the paper's network. Not in the paper: see `LayerNormKind` in
     /// `src/learn/nets.rs`. Left out of the settings hash when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub actor_layer_norm: Option<bool>,
+    pub actor_layer_norm: Option<crate::learn::nets::LayerNormKind>,
     /// `[learner.advantage_bc]`: add advantage-weighted behaviour cloning to the CQL learners'
     /// actor loss (COG, no prior data, BC-init; not SAC). Not in the paper: see `AdvantageBc` in
     /// `src/learn/actor_critic.rs`. Absent: the paper's actor loss. Left out of the settings hash
@@ -591,7 +591,7 @@ impl Loaded {
                 bail!("learner.recycle_dormant: only the RL methods (cog, no_prior, bc_init, sac) read it, and methods has none of them");
             }
         }
-        if c.learner.actor_layer_norm == Some(true) {
+        if c.learner.actor_layer_norm.is_some() {
             if matches!(c.obs, ObsMode::Pixels) {
                 bail!("learner.actor_layer_norm: only the state MLPs have it; remove it for obs = \"pixels\"");
             }
@@ -738,7 +738,7 @@ mod tests {
         assert_eq!(methods(same(&load("bc_warmstart_steps = 100", ""))), methods(vec![BcInit, BcAll, BcOracle, Sac]));
         assert_eq!(same(&load("policy_lr = 3e-4", "")), vec![]);
         assert_eq!(same(&load("hidden = [64, 64]", "")), vec![]);
-        assert_eq!(same(&load("actor_layer_norm = true", "")), vec![]);
+        assert_eq!(same(&load("actor_layer_norm = \"plain\"", "")), vec![]);
         assert_eq!(methods(same(&load("", "bc_init_steps = 700"))), methods(vec![Cog, NoPrior, BcAll, BcOracle, Sac]));
         // The quickstart sets CQL's keys and the warm start, so only the CQL methods but
         // BC-init read all of it; a config with no learner keys gives every method its hash.

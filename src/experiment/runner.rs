@@ -196,7 +196,7 @@ fn net_config(loaded: &Loaded, obs_dim: usize, stats: &Option<ObsNorm>) -> NetCo
             obs_dim: obs_dim as i64,
             hidden: l.hidden.clone().unwrap_or_else(crate::learn::nets::mlp_default),
             norm: if l.normalize_obs.unwrap_or(true) { stats.clone() } else { None },
-            actor_layer_norm: l.actor_layer_norm.unwrap_or(false),
+            actor_layer_norm: l.actor_layer_norm,
         },
     }
 }

@@ -562,7 +562,10 @@ impl ActorCritic {
         }
         if meta.settings.net != self.settings.net || meta.settings.act_dim != self.settings.act_dim {
             let same_layers = match (&meta.settings.net, &self.settings.net) {
-                (NetConfig::State { obs_dim: a, hidden: ha, .. }, NetConfig::State { obs_dim: b, hidden: hb, .. }) => a == b && ha == hb,
+                (
+                    NetConfig::State { obs_dim: a, hidden: ha, actor_layer_norm: la, .. },
+                    NetConfig::State { obs_dim: b, hidden: hb, actor_layer_norm: lb, .. },
+                ) => a == b && ha == hb && la == lb,
                 _ => false,
             };
             if same_layers && meta.settings.act_dim == self.settings.act_dim {

@@ -44,14 +44,26 @@ pub enum NetConfig {
         /// Standardisation of the inputs by the training data's statistics (`None`: raw).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         norm: Option<ObsNorm>,
-        /// Layer normalisation (Ba et al., 2016) of the policy's hidden pre-activations, with a
-        /// learned gain and bias per unit: Linear → LayerNorm → ReLU. Not in the paper or the
-        /// original code (false there); it keeps a share of every hidden layer active at each
-        /// state, which the drawer's actors lose at its actor rate (results/README.md, session
-        /// 36). The Q-functions are unchanged.
-        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-        actor_layer_norm: bool,
+        /// Layer normalisation (Ba et al., 2016) of the policy's hidden pre-activations: Linear →
+        /// LayerNorm → ReLU, with (`affine`) or without (`plain`) a learned gain and bias per
+        /// unit. Not in the paper or the original code (`None` there); the drawer's actors lose
+        /// nearly all of their last layer's units per state at its actor rate (results/README.md,
+        /// sessions 35–36). The Q-functions are unchanged.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        actor_layer_norm: Option<LayerNormKind>,
     },
+}
+
+/// Which layer norm the policy's hidden layers have (see `NetConfig::State::actor_layer_norm`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LayerNormKind {
+    /// A learned gain and bias per unit (gain 1, bias 0 at the start, as `torch.nn.LayerNorm`):
+    /// a unit's bias can still turn it off at every state.
+    Affine,
+    /// No parameters: each state's pre-activations have mean 0 and variance 1 across the layer,
+    /// so about half of its units are active at every state.
+    Plain,
 }
 
 /// Per-dimension standardisation of state observations, x ↦ (x − mean) / std. The paper's
@@ -108,11 +120,14 @@ impl NetConfig {
         NetConfig::Pixels { augment: true, crop_pad: 4 }
     }
     pub fn state(obs_dim: i64) -> Self {
-        NetConfig::State { obs_dim, hidden: mlp_default(), norm: None, actor_layer_norm: false }
+        NetConfig::State { obs_dim, hidden: mlp_default(), norm: None, actor_layer_norm: None }
     }
-    /// Whether the policy's hidden layers are layer-normalised (state MLPs only).
-    pub fn actor_layer_norm(&self) -> bool {
-        matches!(self, NetConfig::State { actor_layer_norm: true, .. })
+    /// The policy's hidden layers' layer norm, if any (state MLPs only).
+    pub fn actor_layer_norm(&self) -> Option<LayerNormKind> {
+        match self {
+            NetConfig::State { actor_layer_norm, .. } => *actor_layer_norm,
+            NetConfig::Pixels { .. } => None,
+        }
     }
     /// (mean, 1/std) tensors of the input standardisation, if any.
     fn norm_tensors(&self, dev: Device) -> Option<(Tensor, Tensor)> {
@@ -428,14 +443,14 @@ pub struct Trunk {
     pub enc: Option<ConvEncoder>,
     norm: Option<(Tensor, Tensor)>,
     pub layers: Vec<Linear>,
-    /// Per hidden layer, the layer norm's gain and bias (empty: no layer norm).
+    layer_norm: Option<LayerNormKind>,
+    /// Per hidden layer, the affine layer norm's gain and bias (empty otherwise).
     pub layer_norms: Vec<(Tensor, Tensor)>,
 }
 
 impl Trunk {
-    /// `layer_norm`: each hidden layer is Linear → LayerNorm (gain 1, bias 0 at the start, as
-    /// `torch.nn.LayerNorm`) → ReLU.
-    fn new(cfg: &NetConfig, init: &FcInit, layer_norm: bool, rng: &mut ChaCha8Rng, dev: Device) -> Self {
+    /// `layer_norm`: each hidden layer is Linear → LayerNorm → ReLU.
+    fn new(cfg: &NetConfig, init: &FcInit, layer_norm: Option<LayerNormKind>, rng: &mut ChaCha8Rng, dev: Device) -> Self {
         let enc = cfg.is_pixels().then(|| ConvEncoder::new(rng, dev));
         let mut layers = Vec::new();
         let mut inp = feature_dim(cfg);
@@ -443,20 +458,25 @@ impl Trunk {
             layers.push(hidden_layer(rng, init, inp, h, dev));
             inp = h;
         }
-        let layer_norms = if layer_norm {
+        let layer_norms = if layer_norm == Some(LayerNormKind::Affine) {
             cfg.hidden().iter().map(|&h| (leaf(filled(&[h], 1.0, dev)), leaf(filled(&[h], 0.0, dev)))).collect()
         } else {
             Vec::new()
         };
-        Trunk { enc, norm: cfg.norm_tensors(dev), layers, layer_norms }
+        Trunk { enc, norm: cfg.norm_tensors(dev), layers, layer_norm, layer_norms }
     }
 
     /// Hidden layer `i` on its input: ReLU(Linear(x)), or ReLU(LayerNorm(Linear(x))).
     fn hidden(&self, i: usize, x: &Tensor) -> Tensor {
         let y = self.layers[i].forward(x);
-        match self.layer_norms.get(i) {
-            Some((g, b)) => y.layer_norm([g.size()[0]], Some(g), Some(b), 1e-5, false).relu(),
+        let width = [y.size()[y.dim() - 1]];
+        match self.layer_norm {
             None => y.relu(),
+            Some(LayerNormKind::Plain) => y.layer_norm(width, None::<&Tensor>, None::<&Tensor>, 1e-5, false).relu(),
+            Some(LayerNormKind::Affine) => {
+                let (g, b) = &self.layer_norms[i];
+                y.layer_norm(width, Some(g), Some(b), 1e-5, false).relu()
+            }
         }
     }
 
@@ -485,7 +505,7 @@ impl Trunk {
         out
     }
 
-    /// `prefix/conv…` (pixels), `prefix/fc{i}` and, with layer norm, `prefix/ln{i}`.
+    /// `prefix/conv…` (pixels), `prefix/fc{i}` and, with the affine layer norm, `prefix/ln{i}`.
     fn named(&self, prefix: &str, out: &mut Named) {
         if let Some(e) = &self.enc {
             e.named(prefix, out);
@@ -510,7 +530,7 @@ pub struct VNet {
 impl VNet {
     pub fn new(cfg: &NetConfig, rng: &mut ChaCha8Rng, dev: Device) -> Self {
         let init = cfg.fc_init();
-        let trunk = Trunk::new(cfg, &init, false, rng, dev);
+        let trunk = Trunk::new(cfg, &init, None, rng, dev);
         let out = Linear::new(rng, trunk.width(cfg), 1, init.last_w, None, dev);
         VNet { trunk, out }
     }
