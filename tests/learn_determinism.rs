@@ -200,6 +200,8 @@ fn layer_normalised_actors_keep_their_units_and_resume() {
     assert_eq!(names(&plain), 0);
     for (kind, ln_params) in [(Affine, 4), (Plain, 0)] {
         let c = with(kind);
+        let redo = CqlConfig { recycle_dormant: Some(cog::learn::actor_critic::Recycle { every: 4, threshold: 0.1 }), ..c.clone() };
+        assert!(Cql::new(&redo).is_err(), "{kind:?}: ReDo with a layer norm is refused");
         let l = Cql::new(&c).unwrap();
         assert_eq!(names(&l), ln_params, "{kind:?}");
         silence(&l);

@@ -269,6 +269,9 @@ pub struct ActorCritic {
 
 impl ActorCritic {
     pub fn new(settings: AcSettings, algo: &'static str, device: Device) -> Result<Self> {
+        if settings.recycle_dormant.is_some() && settings.net.actor_layer_norm().is_some() {
+            bail!("recycle_dormant keeps the policy's outputs only without a layer norm; use one of recycle_dormant and actor_layer_norm");
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
         let a = settings.act_dim;
         let policy = PolicyNet::new(&settings.net, a, &mut rng, device);
