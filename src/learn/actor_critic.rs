@@ -564,13 +564,7 @@ impl ActorCritic {
             bail!("{}: a {} checkpoint, not {}", path.display(), meta.algo, self.algo);
         }
         if meta.settings.net != self.settings.net || meta.settings.act_dim != self.settings.act_dim {
-            let same_layers = match (&meta.settings.net, &self.settings.net) {
-                (
-                    NetConfig::State { obs_dim: a, hidden: ha, actor_layer_norm: la, .. },
-                    NetConfig::State { obs_dim: b, hidden: hb, actor_layer_norm: lb, .. },
-                ) => a == b && ha == hb && la == lb,
-                _ => false,
-            };
+            let same_layers = meta.settings.net.without_obs_norm() == self.settings.net.without_obs_norm();
             if same_layers && meta.settings.act_dim == self.settings.act_dim {
                 bail!(
                     "{}: the checkpoint's observation statistics differ from those of the datasets it is loaded with (were they collected again, e.g. by a build with another scripts version?): use the datasets and build the run used",

@@ -122,6 +122,15 @@ impl NetConfig {
     pub fn state(obs_dim: i64) -> Self {
         NetConfig::State { obs_dim, hidden: mlp_default(), norm: None, actor_layer_norm: None }
     }
+    /// The same networks without the input standardisation's statistics: what two configs
+    /// whose data differ, and nothing else, have in common.
+    pub fn without_obs_norm(&self) -> NetConfig {
+        let mut c = self.clone();
+        if let NetConfig::State { norm, .. } = &mut c {
+            *norm = None;
+        }
+        c
+    }
     /// The policy's hidden layers' layer norm, if any (state MLPs only).
     pub fn actor_layer_norm(&self) -> Option<LayerNormKind> {
         match self {
