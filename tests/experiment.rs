@@ -457,6 +457,14 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
             "learner.recycle_dormant",
             "only the RL methods",
         ),
+        (format!("{good}\n[learner.policy_average]\ndecay = 1.0\n"), "learner.policy_average.decay", "must be in [0, 1)"),
+        (format!("{good}\n[learner.policy_average]\nfrom = 100\n"), "learner.policy_average", "missing field `decay`"),
+        (format!("{good}\n[learner.policy_average]\ndecay = 0.99\nform = 100\n"), "learner.policy_average.form", "unknown field"),
+        (
+            format!("{}\n[learner.policy_average]\ndecay = 0.99\n", good.replace(r#"methods = ["cog"]"#, r#"methods = ["bc_all"]"#)),
+            "learner.policy_average",
+            "only the RL methods",
+        ),
         (good.replace("[learner]\n", "[learner]\nactor_layer_norm = \"batch\"\n"), "learner.actor_layer_norm", "unknown variant `batch`, expected `affine` or `plain`"),
         (good.replace("[learner]\n", "[learner]\nactor_layer_norm = \"affine\"\n").replace(r#"obs = "state""#, r#"obs = "pixels""#), "learner.actor_layer_norm", "only the state MLPs"),
         (

@@ -235,6 +235,59 @@ fn layer_normalised_actors_keep_their_units_and_resume() {
     }
 }
 
+/// `policy_average`: the actor trains exactly as without it, the learner acts with the average
+/// θ̂ ← decay·θ̂ + (1 − decay)·θ (the actor itself up to `from`), which the checkpoint keeps, the
+/// policy file holds, and BC-init's start sets.
+#[test]
+fn policy_average_is_the_actors_moving_average_and_resumes() {
+    use cog::learn::actor_critic::PolicyAverage;
+    cog::device::set_torch_threads(1);
+    let avg = PolicyAverage { decay: 0.75, from: 3 };
+    let c = CqlConfig { policy_average: Some(avg), ..cfg() };
+    assert!(Cql::new(&CqlConfig { policy_average: Some(PolicyAverage { decay: 1.0, from: 0 }), ..cfg() }).is_err(), "decay 1 never moves");
+    let flat = |net: &cog::learn::nets::PolicyNet| {
+        let v: Vec<tch::Tensor> = net.named("p").iter().map(|(_, t)| t.detach().contiguous().view([-1])).collect();
+        tch::Tensor::cat(&v, 0)
+    };
+    let mut data = union(6);
+    let s = states_of(&data, 16);
+    let mut with = Cql::new(&c).unwrap();
+    let mut plain = Cql::new(&cfg()).unwrap();
+    assert!(flat(with.acting_policy()).equal(&flat(&with.policy)), "the average starts as the actor");
+    let mut want = flat(&with.policy);
+    let mut stats = Vec::new();
+    for step in 1..=10u64 {
+        let st = with.train_step(&mut data).unwrap();
+        assert_eq!(st, plain.train_step(&mut data).unwrap(), "step {step}: the actor trains as without the average");
+        let live = flat(&with.policy);
+        want = if step <= avg.from { live.copy() } else { &want * avg.decay + &live * (1.0 - avg.decay) };
+        let got = flat(with.acting_policy());
+        assert!(got.allclose(&want, 1e-5, 1e-6, false), "step {step}: the average is decay·θ̂ + (1 − decay)·θ");
+        let acts_as_actor = with.act_deterministic(&s).equal(&plain.act_deterministic(&s));
+        assert_eq!(acts_as_actor, step <= avg.from, "step {step}: the learner acts with the average after `from`");
+        stats.push(st);
+    }
+    assert_eq!(all_params(&with), all_params(&plain));
+
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("avg.ckpt");
+    let (resumed, rest) = resumed(&c, &mut data, &ck, 6, 4);
+    assert_eq!(&stats[6..], &rest[..]);
+    assert!(flat(resumed.acting_policy()).equal(&flat(with.acting_policy())), "the checkpoint keeps the average");
+    let e = Cql::new(&cfg()).unwrap().load_checkpoint(&ck);
+    assert!(e.is_ok(), "the actor's checkpoint loads without the average too: {e:?}");
+
+    let pf = dir.path().join("avg.policy");
+    with.save_policy(&pf).unwrap();
+    let a = Policy::load(&pf).unwrap().act_batch(&s, true);
+    assert!(a.equal(&with.act_deterministic(&s)) && !a.equal(&plain.act_deterministic(&s)), "the policy file is the average");
+    let pp = dir.path().join("plain.policy");
+    plain.save_policy(&pp).unwrap();
+    let mut init = Cql::new(&c).unwrap();
+    init.init_policy_from(&pp).unwrap();
+    assert!(init.act_deterministic(&s).equal(&plain.act_deterministic(&s)), "BC-init starts the average at the policy it copies");
+}
+
 #[test]
 fn bc_checkpoint_resume_is_identical() {
     cog::device::set_torch_threads(1);

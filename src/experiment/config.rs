@@ -238,6 +238,12 @@ pub struct LearnerConfig {
     /// `src/learn/actor_critic.rs`. Left out of the settings hash when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recycle_dormant: Option<crate::learn::actor_critic::Recycle>,
+    /// `[learner.policy_average]` (`decay`, `from`): the RL learners act with a moving average
+    /// of their actor's weights (COG, no prior data, BC-init's second phase, SAC; not BC): the
+    /// evaluations, the policy file. Not in the paper: see `PolicyAverage` in
+    /// `src/learn/actor_critic.rs`. Left out of the settings hash when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_average: Option<crate::learn::actor_critic::PolicyAverage>,
 }
 
 impl LearnerConfig {
@@ -266,6 +272,7 @@ impl LearnerConfig {
             advantage_bc,
             policy_lr_decay,
             recycle_dormant,
+            policy_average,
         } = self.clone();
         let rl = method.is_rl();
         let cql = method.is_cql();
@@ -287,6 +294,7 @@ impl LearnerConfig {
             bound_targets: bound_targets.filter(|_| rl),
             policy_lr_decay: policy_lr_decay.filter(|_| rl),
             recycle_dormant: recycle_dormant.filter(|_| rl),
+            policy_average: policy_average.filter(|_| rl),
             // CQL only; BC-init's CQL starts from its cloned policy, without a warm start.
             cql_alpha: cql_alpha.filter(|_| cql),
             advantage_bc: advantage_bc.filter(|_| cql),
@@ -591,6 +599,12 @@ impl Loaded {
                 bail!("learner.recycle_dormant: only the RL methods (cog, no_prior, bc_init, sac) read it, and methods has none of them");
             }
         }
+        if let Some(a) = &c.learner.policy_average {
+            a.validate("learner.policy_average")?;
+            if !c.methods.iter().any(|m| m.is_rl()) {
+                bail!("learner.policy_average: only the RL methods (cog, no_prior, bc_init, sac) read it, and methods has none of them");
+            }
+        }
         if c.learner.actor_layer_norm.is_some() {
             if matches!(c.obs, ObsMode::Pixels) {
                 bail!("learner.actor_layer_norm: only the state MLPs have it; remove it for obs = \"pixels\"");
@@ -732,6 +746,7 @@ mod tests {
         assert_eq!(methods(same(&load("cql_alpha = 5.0", ""))), methods(vec![BcAll, BcOracle, Sac]));
         assert_eq!(methods(same(&load("[learner.policy_lr_decay]\nfrom = 500\nto = 1000\nfinal_lr = 1e-5", ""))), methods(vec![BcAll, BcOracle]));
         assert_eq!(methods(same(&load("[learner.recycle_dormant]\nevery = 100\nthreshold = 0.1", ""))), methods(vec![BcAll, BcOracle]));
+        assert_eq!(methods(same(&load("[learner.policy_average]\ndecay = 0.999\nfrom = 500", ""))), methods(vec![BcAll, BcOracle]));
         assert_eq!(methods(same(&load("[learner.advantage_bc]\nweight = 1.0\ntemperature = 1.0", ""))), methods(vec![BcAll, BcOracle, Sac]));
         assert_eq!(methods(same(&load("reward_scale = 6.0", ""))), methods(vec![BcAll, BcOracle]));
         assert_eq!(methods(same(&load("bc_entropy_weight = 0.1", ""))), methods(vec![Cog, NoPrior, Sac]));

@@ -255,6 +255,7 @@ fn make_learner(loaded: &Loaded, method: Method, phase: usize, seed: u64, obs_di
             }
             $c.policy_lr_decay = l.policy_lr_decay;
             $c.recycle_dormant = l.recycle_dormant;
+            $c.policy_average = l.policy_average;
         }};
     }
     match (method, phase) {
@@ -1014,7 +1015,7 @@ fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> R
                     })
                     .collect();
                 let (o, a) = transitions(ds, &rows, l.device);
-                let dist = tch::no_grad(|| l.policy.dist(&o));
+                let dist = tch::no_grad(|| l.acting_policy().dist(&o));
                 let pi = dist.mode(); // = l.act_deterministic(&o), with `dist` kept for its std
                 let q_mean = |act: &Tensor| l.q_min(&o, act).mean(tch::Kind::Float).double_value(&[]);
                 let (qd, qp) = (q_mean(&a), q_mean(&pi));
@@ -1052,7 +1053,7 @@ fn alive_units(l: &crate::learn::actor_critic::ActorCritic, sets: &[&Dataset]) -
         for start in (0..n).step_by(16384) {
             let idx: Vec<usize> = (start..(start + 16384).min(n)).collect();
             let (o, a) = transitions(ds, &idx, l.device);
-            let nets = tch::no_grad(|| [l.policy.trunk.activations(&o), l.q1.activations(&o, &a)]);
+            let nets = tch::no_grad(|| [l.acting_policy().trunk.activations(&o), l.q1.activations(&o, &a)]);
             for (net, hs) in acc.iter_mut().zip(nets) {
                 for (k, h) in hs.iter().enumerate() {
                     let on = h.gt(0.0);
@@ -1082,7 +1083,7 @@ fn alive_units(l: &crate::learn::actor_critic::ActorCritic, sets: &[&Dataset]) -
 /// to the action at `pi`: its mean length and its mean cosine with `a − pi` (positive: the
 /// critic's gradient points the actor towards the data's action).
 fn actor_internals(l: &crate::learn::actor_critic::ActorCritic, o: &Tensor, a: &Tensor, pi: &Tensor) -> String {
-    let hs = tch::no_grad(|| l.policy.trunk.activations(o));
+    let hs = tch::no_grad(|| l.acting_policy().trunk.activations(o));
     let active: Vec<String> = hs
         .iter()
         .map(|h| format!("{:.1}/{}", h.gt(0.0).to_kind(tch::Kind::Float).sum_dim_intlist(1, false, tch::Kind::Float).mean(tch::Kind::Float).double_value(&[]), h.size()[1]))

@@ -53,6 +53,10 @@ pub struct AcSettings {
     /// in the paper: see [`Recycle`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recycle_dormant: Option<Recycle>,
+    /// Return a moving average of the actor's weights as the learner's policy; `None`: the
+    /// actor itself, as the paper. Not in the paper: see [`PolicyAverage`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_average: Option<PolicyAverage>,
 }
 
 impl AcSettings {
@@ -102,6 +106,39 @@ impl LrDecay {
         }
         if !(self.final_lr.is_finite() && self.final_lr > 0.0) {
             bail!("{field}.final_lr: {} must be a positive learning rate", self.final_lr);
+        }
+        Ok(())
+    }
+}
+
+/// An exponential moving average of the actor's weights, returned as the learner's policy — not
+/// part of COG, whose policy is the actor after its last step: up to step `from` the average is
+/// the actor; after each later step θ̂ ← decay·θ̂ + (1 − decay)·θ. The actor trains as before (its
+/// losses, the backups and the CQL term use it, never the average); what the learner acts with
+/// — evaluations during training, the final policy file, `q-profile` — is the average. The
+/// average of weights, not of actions: one network, as fast to evaluate as the actor.
+///
+/// Why it is here: the drawer's COG evaluations swing between all and nothing even late in
+/// training at the decayed rate (results/README.md, sessions 32–36), so the final 250 trials
+/// sample wherever the last step left the actor. Averaging the iterates is the usual way to take
+/// a settled point from a noisy optimiser (Polyak & Juditsky 1992; stochastic weight averaging,
+/// Izmailov et al. 2018), and what SAC already does for its target critics.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PolicyAverage {
+    /// The weight the average keeps per gradient step, in [0, 1): 1/(1 − decay) steps is the
+    /// span it averages over (0.9998: ~5,000).
+    pub decay: f64,
+    /// The step averaging starts at (the average is the actor up to it; 0: from the start).
+    #[serde(default)]
+    pub from: u64,
+}
+
+impl PolicyAverage {
+    /// Checks the values (`field` names them in the message).
+    pub fn validate(&self, field: &str) -> Result<()> {
+        if !(self.decay.is_finite() && (0.0..1.0).contains(&self.decay)) {
+            bail!("{field}.decay: {} must be in [0, 1) (the weight the average keeps per step; 0.999 averages ~1,000 steps)", self.decay);
         }
         Ok(())
     }
@@ -263,6 +300,9 @@ pub struct ActorCritic {
     opt_alpha: Adam,
     /// V(s) with its parameters and optimiser, only with [`AdvantageBc`].
     value: Option<(VNet, Named, Adam)>,
+    /// The actor's moving average and its parameters, packed like `opt_policy`'s, only with
+    /// [`PolicyAverage`].
+    policy_avg: Option<(PolicyNet, Packed)>,
     pub step: u64,
     pub rng: ChaCha8Rng,
 }
@@ -271,6 +311,9 @@ impl ActorCritic {
     pub fn new(settings: AcSettings, algo: &'static str, device: Device) -> Result<Self> {
         if settings.recycle_dormant.is_some() && settings.net.actor_layer_norm().is_some() {
             bail!("recycle_dormant keeps the policy's outputs only without a layer norm; use one of recycle_dormant and actor_layer_norm");
+        }
+        if let Some(avg) = &settings.policy_average {
+            avg.validate("policy_average")?;
         }
         let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
         let a = settings.act_dim;
@@ -293,8 +336,10 @@ impl ActorCritic {
             let opt = Adam::new(&params, settings.q_lr);
             (v, params, opt)
         });
+        let opt_policy = Adam::new(&policy_params, settings.policy_lr);
+        let policy_avg = settings.policy_average.map(|_| average_copy(&settings.net, &policy, &opt_policy.packed, device));
         Ok(ActorCritic {
-            opt_policy: Adam::new(&policy_params, settings.policy_lr),
+            opt_policy,
             opt_q: Adam::new(&q_params, settings.q_lr),
             // The original optimises log α with the policy's learning rate.
             opt_alpha: Adam::new(&alpha_named, settings.policy_lr),
@@ -312,6 +357,7 @@ impl ActorCritic {
             target_params,
             target_packed,
             value,
+            policy_avg,
             step: 0,
             rng,
         })
@@ -448,6 +494,13 @@ impl ActorCritic {
         // Soft target update θ̄ ← (1 − τ)θ̄ + τθ, every step.
         polyak(&self.target_packed, &self.opt_q.packed, s.tau);
         self.step += 1;
+        if let (Some(avg), Some((_, packed))) = (s.policy_average, &self.policy_avg) {
+            if self.step <= avg.from {
+                tch::no_grad(|| packed.flat.shallow_clone().copy_(&self.opt_policy.packed.flat));
+            } else {
+                polyak(packed, &self.opt_policy.packed, 1.0 - avg.decay);
+            }
+        }
         let recycle = s.recycle_dormant;
         let recycled = match recycle {
             Some(r) if self.step % r.every == 0 => Some(self.recycle_actor(&obs, r.threshold)?),
@@ -516,14 +569,20 @@ impl ActorCritic {
         self.value.as_ref().map(|(v, _, _)| tch::no_grad(|| v.v(obs)))
     }
 
-    /// The deterministic policy action tanh(mean) ([B, A]).
-    pub fn act_deterministic(&self, obs: &Tensor) -> Tensor {
-        tch::no_grad(|| self.policy.dist(obs).mode())
+    /// The policy the learner acts with: the actor's moving average with [`PolicyAverage`], the
+    /// actor otherwise.
+    pub fn acting_policy(&self) -> &PolicyNet {
+        self.policy_avg.as_ref().map_or(&self.policy, |(net, _)| net)
     }
 
-    /// Writes the policy alone (loadable by [`super::policy::Policy::load`]).
+    /// The deterministic action tanh(mean) of [`Self::acting_policy`] ([B, A]).
+    pub fn act_deterministic(&self, obs: &Tensor) -> Tensor {
+        tch::no_grad(|| self.acting_policy().dist(obs).mode())
+    }
+
+    /// Writes [`Self::acting_policy`] alone (loadable by [`super::policy::Policy::load`]).
     pub fn save_policy(&self, path: &Path) -> Result<()> {
-        save_policy(&self.policy, &self.settings.net, path)
+        save_policy(self.acting_policy(), &self.settings.net, path)
     }
 
     /// Initialises the policy from a policy file (BC-init: a BC-trained policy, then CQL).
@@ -534,7 +593,11 @@ impl ActorCritic {
             bail!("{}: policy file is for {:?} with {} actions, learner is {:?}", path.display(), meta.net, meta.act_dim, self.settings.net);
         }
         let src = TensorFile { map: net.named("policy").into_iter().collect() };
-        src.load_into(&self.policy_params)
+        src.load_into(&self.policy_params)?;
+        if let Some((_, packed)) = &self.policy_avg {
+            tch::no_grad(|| packed.flat.shallow_clone().copy_(&self.opt_policy.packed.flat));
+        }
+        Ok(())
     }
 
     /// Everything needed to resume: networks, targets, log α, Adam moments, step, RNG state.
@@ -550,6 +613,9 @@ impl ActorCritic {
         if let Some((_, params, opt)) = &self.value {
             named.extend(params.iter().map(|(n, t)| (n.clone(), t.shallow_clone())));
             named.extend(opt.state("adam_value"));
+        }
+        if let Some((net, _)) = &self.policy_avg {
+            named.extend(net.named("policy_avg"));
         }
         let meta = CheckpointMeta { algo: self.algo.into(), step: self.step, rng: RngState::of(&self.rng), settings: self.settings.clone() };
         named.push(("meta".into(), string_tensor(&serde_json::to_string(&meta)?)));
@@ -584,10 +650,24 @@ impl ActorCritic {
             file.load_into(params)?;
             opt.load_state("adam_value", &file)?;
         }
+        if let Some((net, _)) = &self.policy_avg {
+            file.load_into(&net.named("policy_avg"))?;
+        }
         self.step = meta.step;
         self.rng = meta.rng.restore()?;
         Ok(())
     }
+}
+
+/// A copy of `policy` that [`polyak`] can average towards it: a network of the same shape (drawn
+/// from a throwaway RNG, so the learner's draws are those of a run without it) given the
+/// actor's values, its parameters packed in the layout of `actor` (the actor's packed buffer).
+fn average_copy(cfg: &NetConfig, policy: &PolicyNet, actor: &Packed, device: Device) -> (PolicyNet, Packed) {
+    let net = PolicyNet::new(cfg, policy.act_dim, &mut ChaCha8Rng::seed_from_u64(0), device);
+    let named: Named = net.named("policy").into_iter().map(|(n, t)| (n, t.set_requires_grad(false))).collect();
+    let packed = Packed::new(&named);
+    tch::no_grad(|| packed.flat.shallow_clone().copy_(&actor.flat));
+    (net, packed)
 }
 
 /// Metadata of a learner checkpoint.

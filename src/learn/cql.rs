@@ -2,7 +2,7 @@
 //! actor-critic core with the conservative term on, no entropy term in the backup, and a BC warm
 //! start. The loss itself is written out in [`super::actor_critic`].
 
-use super::actor_critic::{AcSettings, ActorCritic, AdvantageBc, LrDecay, Recycle};
+use super::actor_critic::{AcSettings, ActorCritic, AdvantageBc, LrDecay, PolicyAverage, Recycle};
 use super::nets::NetConfig;
 use crate::device::DeviceChoice;
 use anyhow::Result;
@@ -51,6 +51,10 @@ pub struct CqlConfig {
     /// `None` (the paper). `Some`: the actor's dormant units are recycled (ReDo), not in the
     /// paper or the original code (see [`Recycle`]).
     pub recycle_dormant: Option<Recycle>,
+    /// `None` (the paper: the policy is the actor after its last step). `Some`: the policy is a
+    /// moving average of the actor's weights, not in the paper or the original code (see
+    /// [`PolicyAverage`]).
+    pub policy_average: Option<PolicyAverage>,
 }
 
 impl Default for CqlConfig {
@@ -73,6 +77,7 @@ impl Default for CqlConfig {
             advantage_bc: None,
             policy_lr_decay: None,
             recycle_dormant: None,
+            policy_average: None,
         }
     }
 }
@@ -96,6 +101,7 @@ impl CqlConfig {
             advantage_bc: self.advantage_bc,
             policy_lr_decay: self.policy_lr_decay,
             recycle_dormant: self.recycle_dormant,
+            policy_average: self.policy_average,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! SAC (Haarnoja et al. 2018): the shared actor-critic core without the conservative term — the
 //! paper's "SAC" column of Table 1 (offline, it diverged there).
 
-use super::actor_critic::{AcSettings, ActorCritic, LrDecay, Recycle};
+use super::actor_critic::{AcSettings, ActorCritic, LrDecay, PolicyAverage, Recycle};
 use super::nets::NetConfig;
 use crate::device::DeviceChoice;
 use anyhow::Result;
@@ -41,6 +41,8 @@ pub struct SacConfig {
     pub policy_lr_decay: Option<LrDecay>,
     /// `None` (standard SAC); see `CqlConfig::recycle_dormant`.
     pub recycle_dormant: Option<Recycle>,
+    /// `None` (standard SAC); see `CqlConfig::policy_average`.
+    pub policy_average: Option<PolicyAverage>,
 }
 
 impl Default for SacConfig {
@@ -61,6 +63,7 @@ impl Default for SacConfig {
             target_bounds: None,
             policy_lr_decay: None,
             recycle_dormant: None,
+            policy_average: None,
         }
     }
 }
@@ -84,6 +87,7 @@ impl SacConfig {
             advantage_bc: None,
             policy_lr_decay: self.policy_lr_decay,
             recycle_dormant: self.recycle_dormant,
+            policy_average: self.policy_average,
         }
     }
 }
