@@ -416,7 +416,7 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("never");
     let good = tiny_config(&out, r#""cog""#, "");
-    let cases = [
+    let mut cases = vec![
         (good.replace("[eval]\nevery = 20", "[eval]\nevery = 20\nevry = 3"), "eval.evry", "unknown field"),
         (good.replace(r#"methods = ["cog"]"#, r#"methods = ["cog", "dqn"]"#), "methods[1]", "unknown variant `dqn`"),
         (good.replace("final_trials = 2", "final_trials = 2\nconditions = [\"object_in_tray\"]"), "eval.conditions", "valid: object_in_gripper, object_on_table"),
@@ -444,27 +444,12 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
         (format!("{good}\n[learner.advantage_bc]\ntemperature = 0.0\n"), "learner.advantage_bc.temperature", "positive"),
         (format!("{good}\n[learner.policy_lr_decay]\nfrom = 10\nto = 50\n"), "learner.policy_lr_decay", "missing field `final_lr`"),
         (format!("{good}\n[learner.policy_lr_decay]\nfrom = 50\nto = 50\nfinal_lr = 1e-4\n"), "learner.policy_lr_decay.to", "must be above"),
-        (
-            format!("{}\n[learner.policy_lr_decay]\nfrom = 10\nto = 50\nfinal_lr = 1e-4\n", good.replace(r#"methods = ["cog"]"#, r#"methods = ["bc_all"]"#)),
-            "learner.policy_lr_decay",
-            "only the RL methods",
-        ),
         (format!("{good}\n[learner.recycle_dormant]\nevery = 0\nthreshold = 0.1\n"), "learner.recycle_dormant.every", "at least 1"),
         (format!("{good}\n[learner.recycle_dormant]\nevery = 100\nthreshold = 1.5\n"), "learner.recycle_dormant.threshold", "must be in [0, 1)"),
         (format!("{good}\n[learner.recycle_dormant]\nevery = 100\n"), "learner.recycle_dormant", "missing field `threshold`"),
-        (
-            format!("{}\n[learner.recycle_dormant]\nevery = 100\nthreshold = 0.1\n", good.replace(r#"methods = ["cog"]"#, r#"methods = ["bc_all"]"#)),
-            "learner.recycle_dormant",
-            "only the RL methods",
-        ),
         (format!("{good}\n[learner.policy_average]\ndecay = 1.0\n"), "learner.policy_average.decay", "must be in [0, 1)"),
         (format!("{good}\n[learner.policy_average]\nfrom = 100\n"), "learner.policy_average", "missing field `decay`"),
         (format!("{good}\n[learner.policy_average]\ndecay = 0.99\nform = 100\n"), "learner.policy_average.form", "unknown field"),
-        (
-            format!("{}\n[learner.policy_average]\ndecay = 0.99\n", good.replace(r#"methods = ["cog"]"#, r#"methods = ["bc_all"]"#)),
-            "learner.policy_average",
-            "only the RL methods",
-        ),
         (good.replace("[learner]\n", "[learner]\nactor_layer_norm = \"batch\"\n"), "learner.actor_layer_norm", "unknown variant `batch`, expected `affine` or `plain`"),
         (good.replace("[learner]\n", "[learner]\nactor_layer_norm = \"affine\"\n").replace(r#"obs = "state""#, r#"obs = "pixels""#), "learner.actor_layer_norm", "only the state MLPs"),
         (
@@ -473,6 +458,11 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
             "remove one of",
         ),
     ];
+    // Tables only the RL learners read, in a config whose methods are BC alone.
+    let bc_only = good.replace(r#"methods = ["cog"]"#, r#"methods = ["bc_all"]"#);
+    for (table, keys) in [("learner.policy_lr_decay", "from = 10\nto = 50\nfinal_lr = 1e-4"), ("learner.recycle_dormant", "every = 100\nthreshold = 0.1"), ("learner.policy_average", "decay = 0.99")] {
+        cases.push((format!("{bc_only}\n[{table}]\n{keys}\n"), table, "only the RL methods"));
+    }
     for (i, (text, key, what)) in cases.iter().enumerate() {
         let p = dir.path().join(format!("bad{i}.toml"));
         std::fs::write(&p, text).unwrap();
