@@ -337,7 +337,11 @@ impl ActorCritic {
             (v, params, opt)
         });
         let opt_policy = Adam::new(&policy_params, settings.policy_lr);
-        let policy_avg = settings.policy_average.map(|_| average_copy(&settings.net, &policy, &opt_policy.packed, device));
+        let policy_avg = settings.policy_average.map(|_| {
+            let avg = policy.detached_copy();
+            let packed = Packed::new(&avg.named("policy")); // the actor's layout, for `polyak`
+            (avg, packed)
+        });
         Ok(ActorCritic {
             opt_policy,
             opt_q: Adam::new(&q_params, settings.q_lr),
@@ -496,7 +500,7 @@ impl ActorCritic {
         self.step += 1;
         if let (Some(avg), Some((_, packed))) = (s.policy_average, &self.policy_avg) {
             if self.step <= avg.from {
-                tch::no_grad(|| packed.flat.shallow_clone().copy_(&self.opt_policy.packed.flat));
+                self.reset_average();
             } else {
                 polyak(packed, &self.opt_policy.packed, 1.0 - avg.decay);
             }
@@ -594,10 +598,15 @@ impl ActorCritic {
         }
         let src = TensorFile { map: net.named("policy").into_iter().collect() };
         src.load_into(&self.policy_params)?;
+        self.reset_average();
+        Ok(())
+    }
+
+    /// Sets the moving average (if any) to the actor.
+    fn reset_average(&self) {
         if let Some((_, packed)) = &self.policy_avg {
             tch::no_grad(|| packed.flat.shallow_clone().copy_(&self.opt_policy.packed.flat));
         }
-        Ok(())
     }
 
     /// Everything needed to resume: networks, targets, log α, Adam moments, step, RNG state.
@@ -657,17 +666,6 @@ impl ActorCritic {
         self.rng = meta.rng.restore()?;
         Ok(())
     }
-}
-
-/// A copy of `policy` that [`polyak`] can average towards it: a network of the same shape (drawn
-/// from a throwaway RNG, so the learner's draws are those of a run without it) given the
-/// actor's values, its parameters packed in the layout of `actor` (the actor's packed buffer).
-fn average_copy(cfg: &NetConfig, policy: &PolicyNet, actor: &Packed, device: Device) -> (PolicyNet, Packed) {
-    let net = PolicyNet::new(cfg, policy.act_dim, &mut ChaCha8Rng::seed_from_u64(0), device);
-    let named: Named = net.named("policy").into_iter().map(|(n, t)| (n, t.set_requires_grad(false))).collect();
-    let packed = Packed::new(&named);
-    tch::no_grad(|| packed.flat.shallow_clone().copy_(&actor.flat));
-    (net, packed)
 }
 
 /// Metadata of a learner checkpoint.

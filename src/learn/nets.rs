@@ -7,7 +7,7 @@
 //! encoder and `W_o·h(s) + b` run once per state and only `W_a·a` and the layers above run once
 //! per action set; all action sets at a state go through the FC stack in one batched call.
 
-use super::params::{filled, leaf, uniform, Named};
+use super::params::{detached_copy, filled, leaf, uniform, Named};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
@@ -201,6 +201,10 @@ impl Linear {
         out.push((format!("{prefix}/w"), self.w.shallow_clone()));
         out.push((format!("{prefix}/b"), self.b.shallow_clone()));
     }
+    /// Same values, no gradients.
+    fn detached_copy(&self) -> Self {
+        Linear { w: detached_copy(&self.w), b: detached_copy(&self.b) }
+    }
 }
 
 fn hidden_layer(rng: &mut ChaCha8Rng, init: &FcInit, inp: i64, out: i64, dev: Device) -> Linear {
@@ -229,6 +233,11 @@ impl ConvEncoder {
             cin = cout;
         }
         ConvEncoder { convs }
+    }
+
+    /// Same values, no gradients.
+    fn detached_copy(&self) -> Self {
+        ConvEncoder { convs: self.convs.iter().map(|(w, b)| (detached_copy(w), detached_copy(b))).collect() }
     }
 
     /// `x`: float images in NCHW logical order (any memory layout; channels-last is what
@@ -433,15 +442,14 @@ impl QNet {
 
     /// A detached copy (a target network): same values, no gradients.
     pub fn target_copy(&self) -> Self {
-        use super::params::detached_copy as c;
         QNet {
-            enc: self.enc.as_ref().map(|e| ConvEncoder { convs: e.convs.iter().map(|(w, b)| (c(w), c(b))).collect() }),
+            enc: self.enc.as_ref().map(ConvEncoder::detached_copy),
             norm: self.norm.as_ref().map(|(m, s)| (m.shallow_clone(), s.shallow_clone())),
-            w_obs: c(&self.w_obs),
-            w_act: c(&self.w_act),
-            b0: c(&self.b0),
-            layers: self.layers.iter().map(|l| Linear { w: c(&l.w), b: c(&l.b) }).collect(),
-            out: Linear { w: c(&self.out.w), b: c(&self.out.b) },
+            w_obs: detached_copy(&self.w_obs),
+            w_act: detached_copy(&self.w_act),
+            b0: detached_copy(&self.b0),
+            layers: self.layers.iter().map(Linear::detached_copy).collect(),
+            out: self.out.detached_copy(),
         }
     }
 }
@@ -512,6 +520,17 @@ impl Trunk {
             out.push(h.shallow_clone());
         }
         out
+    }
+
+    /// A detached copy: same values, no gradients (see [`QNet::target_copy`]).
+    fn detached_copy(&self) -> Self {
+        Trunk {
+            enc: self.enc.as_ref().map(ConvEncoder::detached_copy),
+            norm: self.norm.as_ref().map(|(m, s)| (m.shallow_clone(), s.shallow_clone())),
+            layers: self.layers.iter().map(Linear::detached_copy).collect(),
+            layer_norm: self.layer_norm,
+            layer_norms: self.layer_norms.iter().map(|(g, b)| (detached_copy(g), detached_copy(b))).collect(),
+        }
     }
 
     /// `prefix/conv…` (pixels), `prefix/fc{i}` and, with the affine layer norm, `prefix/ln{i}`.
@@ -668,6 +687,11 @@ impl PolicyNet {
             out.push(dormant);
         }
         out
+    }
+
+    /// A detached copy: same values, no gradients (the learner's moving average of its actor).
+    pub fn detached_copy(&self) -> Self {
+        PolicyNet { trunk: self.trunk.detached_copy(), mean: self.mean.detached_copy(), log_std: self.log_std.detached_copy(), act_dim: self.act_dim }
     }
 
     pub fn named(&self, prefix: &str) -> Named {
