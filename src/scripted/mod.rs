@@ -45,6 +45,7 @@ pub trait Policy: Send {
 pub const NAMES: &[&str] = &[
     "grasp",
     "grasp_hold",
+    "grasp_retry",
     "pick_place",
     "place",
     "drawer_open",
@@ -102,7 +103,8 @@ pub const NAMES: &[&str] = &[
 ///
 /// Added without a raise, as no mixture that existed draws them (the others' streams are
 /// unchanged): `drawer_open_suboptimal` and `close_top_open_bottom_suboptimal` (session 15),
-/// for priors of one condition as the original's (results/README.md).
+/// for priors of one condition as the original's (results/README.md); `grasp_retry` (session 38),
+/// for a pick-place prior whose grasps retry a close that caught nothing.
 ///
 /// Up to 15 the version was one for both tasks; from here on each task's scripts have their own
 /// (`scripts_version`), so a change to one task's scripts keeps the other task's cells.
@@ -143,6 +145,7 @@ pub fn spec(name: &str) -> Result<PolicySpec> {
     Ok(match name {
         "grasp" => s(PickPlace, &["object_on_table"], false),
         "grasp_hold" => s(PickPlace, &["object_on_table"], false),
+        "grasp_retry" => s(PickPlace, &["object_on_table"], false),
         "pick_place" => s(PickPlace, &["object_on_table"], false),
         "place" => s(PickPlace, &["object_in_gripper"], true),
         "drawer_open" => s(Drawer, &["closed_drawer"], false),
@@ -257,6 +260,7 @@ pub fn make_with(name: &str, options: Options) -> Result<Box<dyn Policy>> {
     let (name, build): (&'static str, Build) = match name {
         "grasp" => ("grasp", pick_place::grasp),
         "grasp_hold" => ("grasp_hold", pick_place::grasp_hold),
+        "grasp_retry" => ("grasp_retry", pick_place::grasp_retry),
         "pick_place" => ("pick_place", pick_place::pick_place),
         "place" => ("place", pick_place::place),
         "drawer_open" => ("drawer_open", drawer::drawer_open),

@@ -114,6 +114,9 @@ pub enum Goal {
     /// "drawer, end stop"). `reverse`: the chance that a step's command along y is reversed
     /// (0 for every script but the suboptimal opening's dithered pull).
     Slide { dy: f64, yaw: f64, grip: Grip, until: Check, limit: usize, speed: f64, reverse: f64 },
+    /// Takes no step: if `check` holds now, the plan skips the next `skip` goals (a grasp's
+    /// retries after a close that caught the object), else it goes on with the next one.
+    SkipIf { check: Check, skip: usize },
 }
 
 /// A move at full speed.
@@ -253,6 +256,13 @@ impl Plan {
                         cmd[1] = -cmd[1];
                     }
                     cmd[GRIPPER_ACTION] = grip_command(env, grip);
+                }
+                Goal::SkipIf { check, skip } => {
+                    if check.holds(env) {
+                        self.i += skip;
+                    }
+                    self.advance(env);
+                    continue;
                 }
                 Goal::Wait { grip, steps } => {
                     if self.t >= steps {
@@ -443,6 +453,38 @@ pub fn grasp(g: &GraspParams) -> Vec<Goal> {
         Goal::Squeeze { limit: SQUEEZE_LIMIT },
         mv(vertical(g.lift_z), g.yaw, Grip::Close, 0.02, 8),
     ]
+}
+
+/// How high above its grasp height (m) a grasp of [`grasp_with_retries`] first lifts before it
+/// checks that the body came with it, and where a retry's open fingers re-aim before descending
+/// again: a step or two at the descent's speed, clear of the cube's top (the pads reach ~15 mm
+/// below the end-effector).
+pub const RETRY_RISE: f64 = 0.03;
+/// Goals per retry in [`grasp_with_retries`]: the check, the open, the re-aim, the descent, the
+/// close, the short lift.
+const RETRY_GOALS: usize = 6;
+
+/// [`grasp`], but its lift stops `RETRY_RISE` above the grasp height, and if the body has not
+/// come up with the fingers there (`caught` does not hold) the grasp is retried, once per entry
+/// of `retries` at most: open ([`Goal::Release`]), re-aim `RETRY_RISE` above that attempt's grasp
+/// height over the body (its own aim error, read from where the body is now), descend, close and
+/// lift a little again. The full lift follows the first attempt that `caught` the body, or the
+/// last. Not in the paper, whose Algorithm 1 lifts whatever the close caught.
+pub fn grasp_with_retries(g: &GraspParams, retries: &[GraspParams], caught: Check) -> Vec<Goal> {
+    let mut goals = grasp(g);
+    let lift = goals.pop().expect("a grasp ends with its lift");
+    goals.push(mv(vertical(g.grasp_z + RETRY_RISE), g.yaw, Grip::Close, 0.01, 3));
+    for (k, r) in retries.iter().enumerate() {
+        // Caught: skip this retry's remaining goals and every later retry's, to the lift.
+        goals.push(Goal::SkipIf { check: caught, skip: RETRY_GOALS - 1 + RETRY_GOALS * (retries.len() - 1 - k) });
+        goals.push(Goal::Release { limit: RELEASE_LIMIT });
+        goals.push(mv(above_body(r.body, r.aim, r.grasp_z + RETRY_RISE), r.yaw, Grip::Open, 0.01, 4));
+        goals.push(Goal::Move { to: above_body(r.body, r.aim, r.grasp_z), yaw: r.yaw, grip: Grip::Open, within: r.close_within, floor: r.floor_z, limit: 6, speed: 0.6 });
+        goals.push(Goal::Squeeze { limit: SQUEEZE_LIMIT });
+        goals.push(mv(vertical(r.grasp_z + RETRY_RISE), r.yaw, Grip::Close, 0.01, 3));
+    }
+    goals.push(lift);
+    goals
 }
 
 /// Set held `body` down standing at `xy`, its centre at `rest_z` when it stands on the table:

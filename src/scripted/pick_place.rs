@@ -1,5 +1,6 @@
 //! Pick-place scene: `grasp` (Algorithm 1, ending at neutral), `grasp_hold` (Algorithm 1 as
-//! written, holding where it lifted), `pick_place` (Algorithm 2) and `place` (the task data).
+//! written, holding where it lifted), `grasp_retry` (`grasp` that retries a close that caught
+//! nothing; not in the paper), `pick_place` (Algorithm 2) and `place` (the task data).
 
 use super::motion::{self, gauss, put_down, uniform, GraspParams, Goal, Grip};
 use super::{body, numeric, site, Check, Options};
@@ -54,6 +55,31 @@ pub fn grasp_hold(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<
     let (object, g) = object_grasp(env, rng);
     let half: [f64; 1] = numeric(env, "object_half_height");
     (motion::grasp(&g), Check::Held { body: object, z: half[0] + 0.05 })
+}
+
+/// Most retries of `grasp_retry`'s close: two fit in the prior's 40 steps with the return to
+/// neutral (each takes ~8), and a grasp retried once still leaves time to place within an
+/// evaluation's 40.
+pub const GRASP_RETRIES: usize = 2;
+/// How far off the table (m) a grasp of `grasp_retry` must have lifted the cube, `RETRY_RISE`
+/// into its lift, to count as caught: half that rise.
+const LIFTED: f64 = 0.015;
+
+/// `grasp`, but a grasp that has not brought the cube up with it `motion::RETRY_RISE` into its
+/// lift (both pads on it and it `LIFTED` off the table) is retried there, up to `GRASP_RETRIES`
+/// times, each retry with grasp parameters of its own ([`motion::grasp_with_retries`]); then
+/// lift and return to neutral. The scripted grasps that fail mostly touch the cube with both
+/// pads at the close and lose it as they lift (session 38), so the check comes after a short lift. Not in the paper: its
+/// grasps lift whatever they caught, and a policy learned from them does not retry either
+/// (results/README.md, session 38). Success: held and lifted at the end.
+pub fn grasp_retry(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
+    let (object, g) = object_grasp(env, rng);
+    let retries: Vec<GraspParams> = (0..GRASP_RETRIES).map(|_| object_grasp(env, rng).1).collect();
+    let half: [f64; 1] = numeric(env, "object_half_height");
+    let caught = Check::Held { body: object, z: half[0] + LIFTED };
+    let mut goals = motion::grasp_with_retries(&g, &retries, caught);
+    goals.push(Goal::Neutral { grip: Grip::Close, steps: super::motion::NEUTRAL_RETURN_STEPS });
+    (goals, Check::Held { body: object, z: half[0] + 0.05 })
 }
 
 /// A drop above the tray: its centre ± `TRAY_AIM`, ee 8–12 cm high, open within N(2 cm, 1 cm).
