@@ -86,6 +86,7 @@ fn run_in(name: &str, conditions: &[&str], n: usize, base: u64) -> Tally {
 const MEASURED: &[(&str, f64)] = &[
     ("grasp", 0.68),
     ("grasp_hold", 0.68),
+    ("grasp_retry", GRASP_RETRY_RATE),
     ("pick_place", 0.83),
     ("place", 0.97),
     ("drawer_open", 0.92),
@@ -100,6 +101,8 @@ const MEASURED: &[(&str, f64)] = &[
     ("unhelpful", 0.38),
     ("take_target", 0.73),
 ];
+/// `grasp_retry`'s rate (added in session 38: scripts version 15, its first grasp drawn as grasp's).
+const GRASP_RETRY_RATE: f64 = 0.95;
 /// Band around the measured rate that the 50-episode runs must fall in.
 const BAND: f64 = 0.15;
 
@@ -140,7 +143,7 @@ fn check_band(names: &[&str]) {
 
 #[test]
 fn pick_place_success_rates_stay_in_their_bands() {
-    check_band(&["grasp", "grasp_hold", "pick_place", "place"]);
+    check_band(&["grasp", "grasp_hold", "grasp_retry", "pick_place", "place"]);
 }
 
 #[test]
@@ -271,6 +274,53 @@ fn gripper_commands_only_where_the_latch_changes() {
             }
         }
     }
+}
+
+/// `grasp_retry` opens its fingers again only where the cube has not come up with them (never
+/// while it is lifted), closes at most 1 + `GRASP_RETRIES` times, ends its script within the
+/// episode unless it used every retry, retries in some episodes and
+/// succeeds in most of those, and so succeeds more often than `grasp` from the same starts.
+#[test]
+fn grasp_retry_retries_only_grasps_that_lost_the_cube() {
+    use cog::env::GRIPPER_ACTION;
+    use cog::scripted::pick_place::GRASP_RETRIES;
+    let mut rates = Vec::new();
+    for name in ["grasp", "grasp_retry"] {
+        let (spec, mut env, mut policy) = script_env(name);
+        let lifted = env.event_names().iter().position(|e| *e == "object_lifted").unwrap();
+        let (mut successes, mut retried, mut retried_successes) = (0, 0, 0);
+        for seed in 30_000..30_040u64 {
+            env.reset(spec.conditions[0], seed).unwrap();
+            let (mut closes, mut opens) = (0, 0);
+            let mut bad_open = None;
+            run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed ^ 0x5eed), |env, a| {
+                closes += (a[GRIPPER_ACTION] < -0.5) as usize;
+                if a[GRIPPER_ACTION] > 0.5 {
+                    opens += 1;
+                    if env.events()[lifted] > 0.5 {
+                        bad_open = Some(env.t());
+                    }
+                }
+            });
+            // Only a grasp retried twice may run out of the 40 steps before its return to neutral ends.
+            assert!(policy.finished() || closes == 1 + GRASP_RETRIES, "{name} seed {seed}: the script did not end within the episode ({closes} closes)");
+            assert_eq!(bad_open, None, "{name} seed {seed}: opened the fingers with the cube lifted in them");
+            assert!(closes <= 1 + GRASP_RETRIES && opens + 1 == closes.max(1), "{name} seed {seed}: {closes} closes, {opens} opens");
+            let ok = policy.succeeded(&env);
+            successes += ok as usize;
+            if closes > 1 {
+                retried += 1;
+                retried_successes += ok as usize;
+            }
+        }
+        if name == "grasp" {
+            assert_eq!(retried, 0, "grasp closed more than once");
+        } else {
+            assert!(retried >= 4 && 2 * retried_successes > retried, "grasp_retry: {retried} of 40 episodes retried, {retried_successes} of them held the cube at the end");
+        }
+        rates.push(successes as f64 / 40.0);
+    }
+    assert!(rates[1] > rates[0] + 0.1, "grasp_retry {:.2} against grasp {:.2} from the same starts", rates[1], rates[0]);
 }
 
 /// The task data's "object in gripper" start is the prior's successful grasps' end: the cube's
