@@ -276,6 +276,41 @@ fn gripper_commands_only_where_the_latch_changes() {
     }
 }
 
+/// With `Options::gripper_noise` the gripper commands fill their bands — closes in [−0.9, −0.51],
+/// "keep" within ±0.49, opens in [0.51, 0.9], some of each within 0.1 of the thresholds, where
+/// the default noise leaves none — and the latch still changes only where the script commands it
+/// (noise never flips it): one close per grasp, one open per place, as without.
+#[test]
+fn spread_gripper_noise_fills_the_bands_and_never_flips_the_latch() {
+    use cog::env::GRIPPER_ACTION;
+    for sd in [None, Some(0.2)] {
+        let (mut near_close, mut near_keep) = (0, 0);
+        for (name, want_close, want_open) in [("grasp", 1, 0), ("place", 0, 1)] {
+            let spec = scripted::spec(name).unwrap();
+            let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+            let mut policy = scripted::make_with(name, scripted::Options { gripper_noise: sd, ..Default::default() }).unwrap();
+            for e in 0..8u64 {
+                env.reset(spec.conditions[0], 600 + e).unwrap();
+                let (mut close, mut open) = (0, 0);
+                run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(e), |_, a| {
+                    let g = a[GRIPPER_ACTION];
+                    assert!(g.abs() <= 0.9 && (g.abs() <= 0.4901 || g.abs() >= 0.5099), "{name} {sd:?}: gripper action {g}");
+                    close += (g < -0.5) as usize;
+                    open += (g > 0.5) as usize;
+                    near_close += (-0.6..-0.5).contains(&g) as usize;
+                    near_keep += (-0.5..-0.4).contains(&g) as usize;
+                });
+                assert!(close <= want_close && open <= want_open, "{name} {sd:?} episode {e}: {close} closes, {open} opens");
+            }
+        }
+        match sd {
+            None => assert_eq!((near_close, near_keep), (0, 0), "the default noise reached within 0.1 of the threshold"),
+            Some(_) => assert!(near_close > 0 && near_keep > 0, "gripper_noise 0.2: {near_close} closes and {near_keep} keeps within 0.1 of the threshold"),
+        }
+    }
+    assert!(scripted::make_with("grasp", scripted::Options { gripper_noise: Some(0.0), ..Default::default() }).is_err());
+}
+
 /// `grasp_retry` opens its fingers again only where the cube has not come up with them (never
 /// while it is lifted), closes at most 1 + `GRASP_RETRIES` times, ends its script within the
 /// episode unless it used every retry, retries in some episodes and

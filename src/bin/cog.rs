@@ -99,6 +99,11 @@ enum Command {
         /// press "neutral" every step (the original roboverse scripts).
         #[arg(long, value_enum, default_value_t = cog::scripted::Hold::Still)]
         hold: cog::scripted::Hold,
+        /// Standard deviation of the gripper command's noise where it fills the gripper's three
+        /// bands (closes and opens ±0.7 plus it, "keep" 0 plus it, each 0.01 clear of ±0.5; not
+        /// in the paper), in (0, 0.5]. Default: N(0, 0.1) kept 0.1 clear, closes at about −0.9.
+        #[arg(long, value_name = "SD")]
+        gripper_noise: Option<f64>,
         #[arg(long, value_name = "FILE.npz")]
         out: PathBuf,
     },
@@ -327,13 +332,14 @@ fn parse_policies(s: &str) -> Result<Vec<PolicyShare>> {
 
 #[allow(clippy::too_many_arguments)]
 fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, seed: u64, policies: Option<String>, starts: Starts,
-           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, target_jitter: Option<[f64; 2]>, hold: cog::scripted::Hold, out: &PathBuf) -> Result<()> {
+           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, target_jitter: Option<[f64; 2]>, hold: cog::scripted::Hold, gripper_noise: Option<f64>, out: &PathBuf) -> Result<()> {
     let policies = match policies {
         Some(p) => parse_policies(&p)?,
         None => default_policies(task, kind),
     };
-    let options = cog::scripted::Options { reversal: reversal.unwrap_or(cog::scripted::REVERSAL), hold, push_drop: 0.0 };
+    let options = cog::scripted::Options { reversal: reversal.unwrap_or(cog::scripted::REVERSAL), hold, push_drop: 0.0, gripper_noise };
     options.validate("--reversal")?;
+    options.validate_gripper_noise("--gripper-noise")?;
     if reversal.is_some() && !policies.iter().any(|p| cog::scripted::reads_reversal(&p.name)) {
         anyhow::bail!("--reversal: only the suboptimal openings read it, and the mixture has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal to --policies)");
     }
@@ -514,8 +520,8 @@ fn main() -> ExitCode {
             }
             Ok(())
         })(),
-        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, out } => {
-            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, &out)
+        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, out } => {
+            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, &out)
         }
         Command::QProfile { config, method, seed, skill, rollouts, output } => (|| {
             let mut loaded = cog::experiment::config::Loaded::from_file(&config)?;

@@ -103,6 +103,9 @@ pub struct Metadata {
     /// `scripted::Options::push_drop` (m), where set and a policy of the mixture reads it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub push_drop: Option<f64>,
+    /// `scripted::Options::gripper_noise`, where set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gripper_noise: Option<f64>,
     pub conditions: Vec<String>,
     /// Names of the `observations` columns (state), or a description of the image layout.
     pub observation_layout: Vec<String>,

@@ -104,6 +104,13 @@ pub struct DatasetConfig {
     /// settings and the dataset key when unset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub push_drop: Option<f64>,
+    /// The standard deviation of the scripts' gripper-command noise where it fills the
+    /// gripper's three bands (closes and opens ±0.7 plus the noise, "keep" 0 plus the noise,
+    /// each kept 0.01 clear of the ±0.5 thresholds; `scripted::motion::noisy_spread_gripper`),
+    /// in (0, 0.5]. Not in the paper; unset: N(0, 0.1) kept 0.1 clear of the thresholds, with
+    /// every close at about −0.9. Left out of the settings and the dataset key when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gripper_noise: Option<f64>,
     /// With `end_with_script = false`: train on each episode only up to this many steps past
     /// where its script ended, the hold an episode of a fixed length just longer than the skill
     /// records (roboverse's collection runs each skill for a fixed `-t`, e.g. 30 steps for an
@@ -574,6 +581,7 @@ impl Loaded {
                     bail!("{key}.push_drop: only the drawer's top-drawer closes read it (top_drawer_close, close_top_open_bottom, close_top_open_bottom_suboptimal), and this mixture has none");
                 }
             }
+            crate::scripted::Options { gripper_noise: d.gripper_noise, ..Default::default() }.validate_gripper_noise(&format!("{key}.gripper_noise"))?;
             if let Some(j) = d.target_jitter {
                 crate::env::drawer::check_target_jitter(c.task, j, &format!("{key}.target_jitter"))?;
             }

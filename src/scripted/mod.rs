@@ -176,6 +176,10 @@ pub struct Options {
     /// ends the push below the closed front's top edge instead of over it (results/README.md,
     /// session 34).
     pub push_drop: f64,
+    /// The standard deviation of the gripper dimension's noise where it fills the gripper's
+    /// three bands ([`motion::noisy_spread_gripper`], not in the paper); `None`: N(0, 0.1) kept
+    /// clear of the thresholds by 0.1 ([`motion::noisy`]).
+    pub gripper_noise: Option<f64>,
 }
 
 /// The action of a script whose plan is done (its return to neutral included).
@@ -211,7 +215,7 @@ pub const REVERSAL: f64 = 0.5;
 
 impl Default for Options {
     fn default() -> Self {
-        Options { reversal: REVERSAL, hold: Hold::Still, push_drop: 0.0 }
+        Options { reversal: REVERSAL, hold: Hold::Still, push_drop: 0.0, gripper_noise: None }
     }
 }
 
@@ -224,6 +228,16 @@ impl Options {
         Ok(())
     }
 
+    /// Checks `gripper_noise`, naming the field as `field` (e.g. "data.prior.gripper_noise").
+    pub fn validate_gripper_noise(&self, field: &str) -> Result<()> {
+        if let Some(sd) = self.gripper_noise {
+            if !(sd > 0.0 && sd <= MAX_GRIPPER_NOISE) {
+                anyhow::bail!("{field}: {sd} is not a standard deviation in (0, {MAX_GRIPPER_NOISE}] (leave it out for the default gripper noise)");
+            }
+        }
+        Ok(())
+    }
+
     /// Checks `push_drop`, naming the field as `field` (e.g. "data.prior.push_drop").
     pub fn validate_push_drop(&self, field: &str) -> Result<()> {
         if !(0.0..=MAX_PUSH_DROP).contains(&self.push_drop) {
@@ -232,6 +246,9 @@ impl Options {
         Ok(())
     }
 }
+
+/// The largest `Options::gripper_noise`: wider, most closes and keeps would sit at their bands' edges.
+pub const MAX_GRIPPER_NOISE: f64 = 0.5;
 
 /// The largest `Options::push_drop` (m): 3 cm below the push site (`mjcf/drawer.xml`, 30 mm
 /// above the drawer frame's origin) is the bottom edge of the top drawer's front (2 mm above it).
@@ -257,6 +274,7 @@ pub fn make(name: &str) -> Result<Box<dyn Policy>> {
 pub fn make_with(name: &str, options: Options) -> Result<Box<dyn Policy>> {
     spec(name)?;
     options.validate("options.reversal")?;
+    options.validate_gripper_noise("options.gripper_noise")?;
     let (name, build): (&'static str, Build) = match name {
         "grasp" => ("grasp", pick_place::grasp),
         "grasp_hold" => ("grasp_hold", pick_place::grasp_hold),
@@ -348,7 +366,7 @@ impl Policy for Scripted {
 
     fn reset(&mut self, env: &Environment, rng: &mut ChaCha8Rng) {
         let (goals, check) = (self.build)(env, rng, &self.options);
-        self.plan = Some(Plan::new(env, goals, self.options.hold));
+        self.plan = Some(Plan::new(env, goals, self.options.hold, self.options.gripper_noise));
         self.check = check;
     }
 

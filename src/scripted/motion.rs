@@ -189,12 +189,15 @@ pub struct Plan {
     press_from: Option<usize>,
     /// What to do once every goal is done.
     hold: super::Hold,
+    /// `Options::gripper_noise`: the gripper dimension's noise (None: [`noisy`]'s).
+    gripper_noise: Option<f64>,
 }
 
 impl Plan {
-    /// `goals` run in order, then `hold` for the rest of the episode.
-    pub fn new(env: &Environment, goals: Vec<Goal>, hold: super::Hold) -> Plan {
-        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: env.sim.robot.neutral_yaw, press_from: None, hold }
+    /// `goals` run in order, then `hold` for the rest of the episode; `gripper_noise` as
+    /// `Options::gripper_noise`.
+    pub fn new(env: &Environment, goals: Vec<Goal>, hold: super::Hold, gripper_noise: Option<f64>) -> Plan {
+        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: env.sim.robot.neutral_yaw, press_from: None, hold, gripper_noise }
     }
 
     /// Index of the goal being run (`goals.len()` once all are done).
@@ -322,7 +325,10 @@ impl Plan {
             cmd[5] = (ROT_GAIN * wrap(self.yaw - rpy[2]) / ROTATION_SCALE).clamp(-1.0, 1.0);
         }
         self.t += 1;
-        noisy(&cmd, rng)
+        match self.gripper_noise {
+            None => noisy(&cmd, rng),
+            Some(sd) => noisy_spread_gripper(&cmd, rng, sd),
+        }
     }
 }
 
@@ -353,6 +359,36 @@ pub fn noisy(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng) -> Action {
         };
         a[k] = v as f32;
     }
+    a
+}
+
+/// The gripper command's magnitude with [`noisy_spread_gripper`]: roboverse's scripts close with
+/// −0.7 and open with +0.7.
+pub const SPREAD_GRIP_COMMAND: f64 = 0.7;
+/// How close to the latch's thresholds (±0.5) [`noisy_spread_gripper`] lets the gripper dimension
+/// go: its bands are [−0.9, −0.51] (close), [−0.49, 0.49] (keep) and [0.51, 0.9] (open).
+pub const SPREAD_GRIP_MARGIN: f64 = 0.01;
+
+/// [`noisy`], but the gripper dimension's noise fills its three bands instead of leaving gaps
+/// between them (`Options::gripper_noise`, not in the paper): a close or an open is
+/// ±`SPREAD_GRIP_COMMAND` plus N(0, `sd`), a "keep" 0 plus N(0, `sd`), each clipped to within
+/// `SPREAD_GRIP_MARGIN` of the thresholds, so noise still never flips the latch. With [`noisy`]'s
+/// ±1 commands and N(0, 0.1) clipped to [0.6, 0.9] and [−0.4, 0.4], almost every close is −0.9
+/// and no action of the data lies between −0.6 and −0.4: there CQL's penalty on the actor's own
+/// actions digs the valley between "keep" and the close in which pick-place's actors stop
+/// (results/README.md, session 38). The other dimensions as [`noisy`] (the same draws).
+pub fn noisy_spread_gripper(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng, sd: f64) -> Action {
+    let g = cmd[GRIPPER_ACTION];
+    let mut a = noisy(cmd, rng);
+    let n = Normal::new(0.0, sd).unwrap().sample(rng);
+    let (lo, hi) = (0.5 + SPREAD_GRIP_MARGIN, 0.5 - SPREAD_GRIP_MARGIN);
+    a[GRIPPER_ACTION] = if g > 0.5 {
+        (SPREAD_GRIP_COMMAND + n).clamp(lo, ACTION_CLIP)
+    } else if g < -0.5 {
+        (-SPREAD_GRIP_COMMAND + n).clamp(-ACTION_CLIP, -lo)
+    } else {
+        (g + n).clamp(-hi, hi)
+    } as f32;
     a
 }
 
