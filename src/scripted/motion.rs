@@ -374,9 +374,10 @@ pub const SPREAD_GRIP_MARGIN: f64 = 0.01;
 /// ±`SPREAD_GRIP_COMMAND` plus N(0, `sd`), a "keep" 0 plus N(0, `sd`), each clipped to within
 /// `SPREAD_GRIP_MARGIN` of the thresholds, so noise still never flips the latch. With [`noisy`]'s
 /// ±1 commands and N(0, 0.1) clipped to [0.6, 0.9] and [−0.4, 0.4], almost every close is −0.9
-/// and no action of the data lies between −0.6 and −0.4: there CQL's penalty on the actor's own
-/// actions digs the valley between "keep" and the close in which pick-place's actors stop
-/// (results/README.md, session 38). The other dimensions as [`noisy`] (the same draws).
+/// and no action of the data lies between −0.6 and −0.4, where pick-place's critics rate the
+/// gripper command lower than at "keep" or the close; on data from this the valley is gone, but
+/// the actors close no more often, less in most seeds (results/README.md, session 38). The
+/// other dimensions are [`noisy`]'s (the same draws; the gripper's own noise is one draw more).
 pub fn noisy_spread_gripper(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng, sd: f64) -> Action {
     let g = cmd[GRIPPER_ACTION];
     let mut a = noisy(cmd, rng);

@@ -69,9 +69,10 @@ const LIFTED: f64 = 0.015;
 /// lift (both pads on it and it `LIFTED` off the table) is retried there, up to `GRASP_RETRIES`
 /// times, each retry with grasp parameters of its own ([`motion::grasp_with_retries`]); then
 /// lift and return to neutral. The scripted grasps that fail mostly touch the cube with both
-/// pads at the close and lose it as they lift (session 38), so the check comes after a short lift. Not in the paper: its
-/// grasps lift whatever they caught, and a policy learned from them does not retry either
-/// (results/README.md, session 38). Success: held and lifted at the end.
+/// pads at the close and lose it as they lift (session 38), so the check comes after a short
+/// lift. Not in the paper: its grasps lift whatever they caught, and a policy learned from them
+/// does not retry either (results/README.md, session 37); nor does one learned from these
+/// (session 38). Success: held and lifted at the end.
 pub fn grasp_retry(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
     let (object, g) = object_grasp(env, rng);
     let retries: Vec<GraspParams> = (0..GRASP_RETRIES).map(|_| object_grasp(env, rng).1).collect();
