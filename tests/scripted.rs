@@ -77,7 +77,7 @@ fn run_in(name: &str, conditions: &[&str], n: usize, base: u64) -> Tally {
 }
 
 /// Success rates measured over 100 episodes (seeds 10000..10099, `measure`), MuJoCo 2.2.2 (grasp_hold,
-/// added in session 26, draws the same grasps as grasp),
+/// added in session 26, draws the same grasps as grasp; grasp_retry added in session 38),
 /// scripts version 15 (versions 13–14: move_obstruction 0.88, the rest as now; version 12: drawer_open 0.79, drawer_close 0.99, close_top_open_bottom
 /// 0.76, the rest as now; version 11: grasp 0.79, pick_place 0.67, move_obstruction 0.91,
 /// grasp_distractor 0.41, pick_place_distractor 0.49, unhelpful 0.45, the rest as now; over 400
@@ -86,7 +86,7 @@ fn run_in(name: &str, conditions: &[&str], n: usize, base: u64) -> Tally {
 const MEASURED: &[(&str, f64)] = &[
     ("grasp", 0.68),
     ("grasp_hold", 0.68),
-    ("grasp_retry", GRASP_RETRY_RATE),
+    ("grasp_retry", 0.95),
     ("pick_place", 0.83),
     ("place", 0.97),
     ("drawer_open", 0.92),
@@ -101,8 +101,6 @@ const MEASURED: &[(&str, f64)] = &[
     ("unhelpful", 0.38),
     ("take_target", 0.73),
 ];
-/// `grasp_retry`'s rate (added in session 38: scripts version 15, its first grasp drawn as grasp's).
-const GRASP_RETRY_RATE: f64 = 0.95;
 /// Band around the measured rate that the 50-episode runs must fall in.
 const BAND: f64 = 0.15;
 
@@ -286,8 +284,7 @@ fn spread_gripper_noise_fills_the_bands_and_never_flips_the_latch() {
     for sd in [None, Some(0.2)] {
         let (mut near_close, mut near_keep) = (0, 0);
         for (name, want_close, want_open) in [("grasp", 1, 0), ("place", 0, 1)] {
-            let spec = scripted::spec(name).unwrap();
-            let mut env = Environment::new(spec.task, ObsMode::State).unwrap();
+            let (spec, mut env, _) = script_env(name);
             let mut policy = scripted::make_with(name, scripted::Options { gripper_noise: sd, ..Default::default() }).unwrap();
             for e in 0..8u64 {
                 env.reset(spec.conditions[0], 600 + e).unwrap();

@@ -104,7 +104,7 @@ pub const NAMES: &[&str] = &[
 /// Added without a raise, as no mixture that existed draws them (the others' streams are
 /// unchanged): `drawer_open_suboptimal` and `close_top_open_bottom_suboptimal` (session 15),
 /// for priors of one condition as the original's (results/README.md); `grasp_retry` (session 38),
-/// for a pick-place prior whose grasps retry a close that caught nothing.
+/// for a pick-place prior whose grasps retry when the cube did not come up with them.
 ///
 /// Up to 15 the version was one for both tasks; from here on each task's scripts have their own
 /// (`scripts_version`), so a change to one task's scripts keeps the other task's cells.

@@ -115,7 +115,7 @@ pub enum Goal {
     /// (0 for every script but the suboptimal opening's dithered pull).
     Slide { dy: f64, yaw: f64, grip: Grip, until: Check, limit: usize, speed: f64, reverse: f64 },
     /// Takes no step: if `check` holds now, the plan skips the next `skip` goals (a grasp's
-    /// retries after a close that caught the object), else it goes on with the next one.
+    /// retries, once the object has come up with the fingers), else it goes on with the next one.
     SkipIf { check: Check, skip: usize },
 }
 

@@ -1,6 +1,6 @@
 //! Pick-place scene: `grasp` (Algorithm 1, ending at neutral), `grasp_hold` (Algorithm 1 as
-//! written, holding where it lifted), `grasp_retry` (`grasp` that retries a close that caught
-//! nothing; not in the paper), `pick_place` (Algorithm 2) and `place` (the task data).
+//! written, holding where it lifted), `grasp_retry` (`grasp` that retries a grasp whose cube
+//! did not come up with it; not in the paper), `pick_place` (Algorithm 2) and `place` (the task data).
 
 use super::motion::{self, gauss, put_down, uniform, GraspParams, Goal, Grip};
 use super::{body, numeric, site, Check, Options};
@@ -57,7 +57,7 @@ pub fn grasp_hold(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<
     (motion::grasp(&g), Check::Held { body: object, z: half[0] + 0.05 })
 }
 
-/// Most retries of `grasp_retry`'s close: two fit in the prior's 40 steps with the return to
+/// Most retries of `grasp_retry`'s grasp: two fit in the prior's 40 steps with the return to
 /// neutral (each takes ~8), and a grasp retried once still leaves time to place within an
 /// evaluation's 40.
 pub const GRASP_RETRIES: usize = 2;
