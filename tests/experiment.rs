@@ -321,6 +321,70 @@ fn finished_cells_are_reused_by_configs_with_the_same_settings() {
 }
 
 #[test]
+fn kept_checkpoints_change_nothing_and_q_profile_reads_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let (plain, kept) = (dir.path().join("plain"), dir.path().join("kept"));
+    let text = |out: &Path, keep: bool| {
+        let t = tiny_config(out, r#""cog""#, "# workers=1").replace("seeds = [0, 1]", "seeds = [0]");
+        if keep {
+            t.replace("checkpoint_every = 20\n", "checkpoint_every = 20\nkeep_checkpoints = true\n")
+        } else {
+            t
+        }
+    };
+    let (plain_cfg, kept_cfg) = (dir.path().join("plain.toml"), dir.path().join("kept.toml"));
+    std::fs::write(&plain_cfg, text(&plain, false)).unwrap();
+    std::fs::write(&kept_cfg, text(&kept, true)).unwrap();
+    assert!(std::fs::read_to_string(&kept_cfg).unwrap().contains("keep_checkpoints = true"));
+    for cfg in [&plain_cfg, &kept_cfg] {
+        let (code, _, stderr) = run_experiment(&[cfg.to_str().unwrap()], &[]);
+        assert_eq!(code, 0, "{stderr}");
+    }
+    // The same training, the same record, the same settings hash.
+    let read = |out: &Path| {
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("cells/cog-s0/result.json")).unwrap()).unwrap();
+        (v["config_hash"].clone(), v["result"]["curve"].clone(), v["result"]["diagnostics"].clone(), v["result"]["final_eval"].clone())
+    };
+    assert_eq!(read(&plain), read(&kept));
+    assert!(!plain.join("cells/cog-s0/checkpoints").exists());
+    // Every periodic checkpoint and the final learner, each with its policy; the last is the cell's policy.
+    let ck = kept.join("cells/cog-s0/checkpoints");
+    for step in [20, 40, 60] {
+        assert!(ck.join(format!("phase0-step{step:06}.ckpt")).exists() && ck.join(format!("policy-step{step:06}.pt")).exists(), "step {step}");
+    }
+    assert_eq!(std::fs::read_dir(&ck).unwrap().count(), 6);
+    let weights = |p: &Path| -> Vec<(String, Vec<f32>)> {
+        let mut v: Vec<(String, Vec<f32>)> = tch::Tensor::load_multi(p)
+            .unwrap()
+            .into_iter()
+            .filter(|(_, t)| t.kind() == tch::Kind::Float)
+            .map(|(n, t)| (n, Vec::<f32>::try_from(t.flatten(0, -1)).unwrap()))
+            .collect();
+        v.sort_by(|a, b| a.0.cmp(&b.0));
+        v
+    };
+    let last = weights(&ck.join("policy-step000060.pt"));
+    assert!(last.len() >= 4, "{:?}", last.iter().map(|w| &w.0).collect::<Vec<_>>());
+    assert_eq!(last, weights(&kept.join("cells/cog-s0/policy.pt")));
+    assert_ne!(weights(&ck.join("policy-step000020.pt")), last);
+    // q-profile --step N reads the learner kept at N; a step not kept is an error listing those that are.
+    let q_profile = |cfg: &Path, step: &str| Command::new(env!("CARGO_BIN_EXE_cog")).args(["q-profile", cfg.to_str().unwrap(), "--step", step]).output().unwrap();
+    for step in ["20", "60"] {
+        let o = q_profile(&kept_cfg, step);
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success() && out.starts_with(&format!("cog-s0 at step {step} (")), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let o = q_profile(&kept_cfg, "50");
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("phase0-step000050.ckpt: no such kept checkpoint (kept: 20, 40, 60)"), "{err}");
+    let o = q_profile(&plain_cfg, "20");
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("(kept: none)") && err.contains("keep_checkpoints = true"), "{err}");
+}
+
+#[test]
 fn extend_trains_finished_cells_on_to_a_longer_config_as_a_fresh_run_would() {
     let dir = tempfile::tempdir().unwrap();
     let (short, fresh) = (dir.path().join("short"), dir.path().join("fresh"));

@@ -193,6 +193,10 @@ enum Command {
         /// it: the value the actor follows on the states it reaches itself.
         #[arg(long, default_value_t = 0, value_name = "N")]
         rollouts: usize,
+        /// Read the checkpoint kept after N gradient steps (a run with `[training]
+        /// keep_checkpoints = true`) instead of the cell's last periodic checkpoint.
+        #[arg(long, value_name = "N")]
+        step: Option<u64>,
         /// The run's output folder, if it was given to run-experiment as `--output` (default:
         /// the config's `output`).
         #[arg(long, value_name = "DIR")]
@@ -523,14 +527,14 @@ fn main() -> ExitCode {
         Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, out } => {
             collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, &out)
         }
-        Command::QProfile { config, method, seed, skill, rollouts, output } => (|| {
+        Command::QProfile { config, method, seed, skill, rollouts, step, output } => (|| {
             let mut loaded = cog::experiment::config::Loaded::from_file(&config)?;
             if let Some(o) = output {
                 loaded.config.output = Some(o);
             }
             let m: cog::experiment::config::Method = serde_json::from_value(serde_json::Value::String(method.clone()))
                 .map_err(|_| anyhow::anyhow!("--method {method}: unknown (valid: cog, no_prior, bc_init, sac)"))?;
-            print!("{}", cog::experiment::runner::q_profile(&loaded, m, seed, skill.as_deref(), rollouts)?);
+            print!("{}", cog::experiment::runner::q_profile(&loaded, m, seed, skill.as_deref(), rollouts, step)?);
             Ok(())
         })(),
         Command::Eval { checkpoint, task, condition, trials, seed, episode_len, rollouts, rollout_episodes, stochastic } => {

@@ -156,6 +156,13 @@ pub struct TrainingConfig {
     pub bc_init_steps: Option<u64>,
     /// Write a checkpoint every this many steps (default: eval.every).
     pub checkpoint_every: Option<u64>,
+    /// Also keep every checkpoint, and one of the final learner, as
+    /// `cells/CELL/checkpoints/phaseP-stepN.ckpt` beside its policy `policy-stepN.pt`, for
+    /// `cog q-profile --step N` and `cog rollout --policy` along training (default false: only
+    /// the last periodic checkpoint, which a resume needs, is kept). Not a setting of the
+    /// training: it is left out of the settings hash.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub keep_checkpoints: bool,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -390,6 +397,7 @@ fn settings_hash_at(config: &ExperimentConfig, scripts_version: u32, format_vers
     }
     c.eval.rollouts = 0;
     c.eval.rollout_size = 0;
+    c.training.keep_checkpoints = false;
     let canonical = serde_json::to_string(&c).map_err(|e| anyhow!("cannot serialise the settings: {e}"))?;
     let canonical = format!("{canonical}|scripts v{scripts_version}|format v{format_version}");
     Ok(format!("{:016x}", fnv1a64(canonical.as_bytes())))

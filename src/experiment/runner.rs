@@ -608,6 +608,9 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
                 result.wall_seconds += started.elapsed().as_secs_f64();
                 started = Instant::now();
                 learner.save_checkpoint(&cell.dir.join(format!("phase{phase}.ckpt")))?;
+                if cfg.training.keep_checkpoints {
+                    keep_checkpoint(&learner, &cell.dir, phase, s)?;
+                }
                 let pr = Progress { config_hash: loaded.settings_hash.clone(), phase, checkpoint_step: learner.steps(), gradient_steps: Some(cfg.training.gradient_steps), result: result.clone() };
                 write_atomic(&progress_path, &serde_json::to_vec(&pr)?)?;
                 let n = CHECKPOINTS.fetch_add(1, Ordering::SeqCst) + 1;
@@ -630,6 +633,9 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
         phase += 1;
     }
     bar.set_message("final evaluation");
+    if cfg.training.keep_checkpoints {
+        keep_checkpoint(&learner, &cell.dir, phases.len() - 1, result.steps)?;
+    }
     let policy_path = cell.dir.join("policy.pt");
     learner.save_policy(&policy_path)?;
     for (ci, c) in sh.conditions.iter().enumerate() {
@@ -644,6 +650,37 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     let fin: Vec<String> = result.final_eval.iter().map(|(c, f)| format!("{}={:.2}", short(c), f.rate())).collect();
     bar.finish_with_message(format!("done: {}", fin.join(" ")));
     Ok(result)
+}
+
+/// Where `training.keep_checkpoints` keeps a cell's learner of phase `phase` after `step` steps
+/// (counted over all phases, as the curves count them).
+pub fn kept_checkpoint_path(cell_dir: &Path, phase: usize, step: u64) -> PathBuf {
+    cell_dir.join("checkpoints").join(format!("phase{phase}-step{step:06}.ckpt"))
+}
+
+/// The steps of phase `phase`'s kept checkpoints in a cell folder, for an error message.
+fn kept_steps(cell_dir: &Path, phase: usize) -> String {
+    let prefix = format!("phase{phase}-step");
+    let mut steps: Vec<u64> = std::fs::read_dir(cell_dir.join("checkpoints"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.strip_prefix(&prefix)?.strip_suffix(".ckpt")?.parse().ok())
+        .collect();
+    steps.sort_unstable();
+    if steps.is_empty() {
+        return "none".into();
+    }
+    steps.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ")
+}
+
+/// `training.keep_checkpoints`: the learner's checkpoint and its policy alone under
+/// `cells/CELL/checkpoints/` (each written under a temporary name and renamed).
+fn keep_checkpoint(learner: &Learner, cell_dir: &Path, phase: usize, step: u64) -> Result<()> {
+    let ck = kept_checkpoint_path(cell_dir, phase, step);
+    std::fs::create_dir_all(ck.parent().unwrap()).with_context(|| format!("{}: cannot create", cell_dir.join("checkpoints").display()))?;
+    learner.save_checkpoint(&ck)?;
+    learner.save_policy(&cell_dir.join("checkpoints").join(format!("policy-step{step:06}.pt")))
 }
 
 /// A line for the user: above the progress bars when they are drawn, else on stderr.
@@ -864,7 +901,9 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
 /// dataset actions at each step t of the scripts, and the mean of min_j Q_j(s_t, π(s_t)).
 /// `rollouts` > 0 adds that many episodes of the checkpoint's own policy from each initial
 /// condition, with Q along them ([`own_rollouts`]).
-pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>, rollouts: usize) -> Result<String> {
+/// `step` reads the checkpoint `training.keep_checkpoints` kept after that many steps instead
+/// of the cell's last periodic one.
+pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>, rollouts: usize, step: Option<u64>) -> Result<String> {
     use std::fmt::Write;
     if !method.is_rl() {
         bail!("{}: not an RL method (no Q-function); choose cog, no_prior, bc_init or sac", method.name());
@@ -876,9 +915,15 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>
     let cell = Cell::new(&out, method, seed);
     // BC-init's Q-function is its second phase's.
     let phase = if method == Method::BcInit { 1 } else { 0 };
-    let ck = cell.dir.join(format!("phase{phase}.ckpt"));
+    let ck = match step {
+        None => cell.dir.join(format!("phase{phase}.ckpt")),
+        Some(n) => kept_checkpoint_path(&cell.dir, phase, n),
+    };
     // Before the datasets: a missing cell must not start a collection.
     if !ck.exists() {
+        if step.is_some() {
+            bail!("{}: no such kept checkpoint (kept: {}); `[training] keep_checkpoints = true` keeps them", ck.display(), kept_steps(&cell.dir, phase));
+        }
         bail!("{}: no checkpoint (run the experiment first)", ck.display());
     }
     let (prior, task) = (ensure_dataset(loaded, DataKind::Prior, &out, false)?, ensure_dataset(loaded, DataKind::Task, &out, false)?);
