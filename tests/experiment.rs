@@ -145,7 +145,7 @@ fn a_tiny_experiment_runs_end_to_end() {
     let o = Command::new(env!("CARGO_BIN_EXE_cog")).args(["q-profile", cfg.to_str().unwrap(), "--method", "cog", "--seed", "1"]).output().unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success() && text.contains("cog-s1 at step") && text.contains("prior data") && text.contains("task data") && text.contains(" t0 "), "{text}{}", String::from_utf8_lossy(&o.stderr));
-    assert!(text.contains("grasp decisions") && text.contains("Q(pi, close)"), "{text}");
+    assert!(text.contains("grasp decisions") && text.contains("Q(pi, close) | gripper sigma | samples close"), "{text}");
     assert!(text.contains("successful episodes by skill and initial condition"), "{text}");
     assert!(!text.contains("the checkpoint's own policy"), "{text}");
     // --rollouts N adds N episodes of the checkpoint's own policy per initial condition, with Q along each.

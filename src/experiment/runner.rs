@@ -1217,7 +1217,7 @@ fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset, na
     }
     let mut s = String::new();
     writeln!(s, "grasp decisions ({name} data, gripper open, end-effector within 2 cm of the object in x-y), by height above it:")?;
-    writeln!(s, "height | rows | data closes | policy closes | policy gripper | Q(a, close) | Q(a, open) | Q(pi) | Q(pi, close)")?;
+    writeln!(s, "height | rows | data closes | policy closes | policy gripper | Q(a, close) | Q(a, open) | Q(pi) | Q(pi, close) | gripper sigma | samples close")?;
     const SWEEP: [f64; 11] = [-1.0, -0.8, -0.6, -0.4, -0.2, 0.0, 0.2, 0.4, 0.6, 0.8, 1.0];
     let mut sweeps = Vec::new();
     for (k, rows) in bands.iter().enumerate().filter(|(_, r)| !r.is_empty()) {
@@ -1233,9 +1233,19 @@ fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset, na
         let g = pi.narrow(1, GRIPPER_ACTION as i64, 1);
         let pi_close = g.lt(-0.5).to_kind(tch::Kind::Float).mean(tch::Kind::Float).double_value(&[]);
         let q_pi = l.q_min(&o, &pi).mean(tch::Kind::Float).double_value(&[]);
+        // The actor's own spread of the gripper command before the tanh, and how often its
+        // samples close (tanh(μ + σε) < −0.5): Φ((atanh(−0.5) − μ)/σ), averaged over the rows.
+        let (sigma, p_close) = tch::no_grad(|| {
+            let d = l.acting_policy().dist(&o);
+            let mu = d.mean.narrow(1, GRIPPER_ACTION as i64, 1);
+            let sd = d.log_std.narrow(1, GRIPPER_ACTION as i64, 1).exp();
+            let z: Tensor = ((-0.5f64).atanh() - mu) / &sd;
+            let p = ((z / std::f64::consts::SQRT_2).erf() + 1.0) * 0.5;
+            (sd.mean(tch::Kind::Float).double_value(&[]), p.mean(tch::Kind::Float).double_value(&[]))
+        });
         writeln!(
             s,
-            "{:.1}-{:.1} cm | {n} | {data_close:.2} | {pi_close:.2} | {:+.2} | {:.2} | {:.2} | {q_pi:.2} | {:.2}",
+            "{:.1}-{:.1} cm | {n} | {data_close:.2} | {pi_close:.2} | {:+.2} | {:.2} | {:.2} | {q_pi:.2} | {:.2} | {sigma:.2} | {p_close:.2}",
             k as f32 * BAND * 100.0,
             (k + 1) as f32 * BAND * 100.0,
             g.mean(tch::Kind::Float).double_value(&[]),
