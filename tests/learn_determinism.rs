@@ -170,7 +170,7 @@ fn recycling_dormant_units_keeps_outputs_and_resumes() {
     let plain = run(&mut Cql::new(&cfg()).unwrap(), &mut data, 12);
     // The first pass comes after step 4's update (its record says how many units it took).
     assert_eq!(&with[..3], &plain[..3], "before the first pass the runs agree");
-    assert_eq!(TrainStats { recycled: None, ..with[3].clone() }, plain[3]);
+    assert_eq!(TrainStats { recycled: None, ..with[3] }, plain[3]);
     assert_ne!(&with[8..], &plain[8..], "after a pass they differ");
     let dir = tempfile::tempdir().unwrap();
     let ck = dir.path().join("redo.ckpt");

@@ -51,11 +51,11 @@ fn run_in(name: &str, conditions: &[&str], n: usize, base: u64) -> Tally {
             env.reset(condition, seed).unwrap();
             let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
             policy.reset(&env, &mut rng);
-            let mut touched_now = touched.map_or(false, |i| env.events()[i] > 0.5);
+            let mut touched_now = touched.is_some_and(|i| env.events()[i] > 0.5);
             loop {
                 let a = policy.act(&env, &mut rng);
                 let s = env.step(&a).unwrap();
-                touched_now |= touched.map_or(false, |i| s.events[i] > 0.5);
+                touched_now |= touched.is_some_and(|i| s.events[i] > 0.5);
                 if s.truncated {
                     break;
                 }

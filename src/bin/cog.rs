@@ -8,7 +8,7 @@ use cog::env::{Environment, ObsMode, TaskKind};
 use cog::experiment::runner::{act_policy, evaluate, LearnedActor};
 use cog::rollout::{Actor, RolloutOptions, Scripted};
 use cog::mujoco::{Data, Model, RenderQuality, Renderer};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::Duration;
@@ -336,7 +336,7 @@ fn parse_policies(s: &str) -> Result<Vec<PolicyShare>> {
 
 #[allow(clippy::too_many_arguments)]
 fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, seed: u64, policies: Option<String>, starts: Starts,
-           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, target_jitter: Option<[f64; 2]>, hold: cog::scripted::Hold, gripper_noise: Option<f64>, out: &PathBuf) -> Result<()> {
+           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, target_jitter: Option<[f64; 2]>, hold: cog::scripted::Hold, gripper_noise: Option<f64>, out: &Path) -> Result<()> {
     let policies = match policies {
         Some(p) => parse_policies(&p)?,
         None => default_policies(task, kind),
@@ -366,7 +366,7 @@ fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, see
     Ok(())
 }
 
-fn rollout(task: TaskKind, condition: &str, policy: &str, episodes: usize, seed: u64, size: usize, frames: bool, out: &PathBuf) -> Result<()> {
+fn rollout(task: TaskKind, condition: &str, policy: &str, episodes: usize, seed: u64, size: usize, frames: bool, out: &Path) -> Result<()> {
     task.condition_index(condition)?;
     let mut env = Environment::new(task, ObsMode::State)?;
     let mut actor: Box<dyn Actor> = match policy.strip_prefix("scripted:") {
@@ -393,7 +393,7 @@ fn rollout(task: TaskKind, condition: &str, policy: &str, episodes: usize, seed:
 }
 
 #[allow(clippy::too_many_arguments)]
-fn eval(checkpoint: &PathBuf, task: TaskKind, condition: &str, trials: usize, seed: u64, episode_len: Option<usize>,
+fn eval(checkpoint: &Path, task: TaskKind, condition: &str, trials: usize, seed: u64, episode_len: Option<usize>,
         rollouts: Option<PathBuf>, rollout_episodes: usize, stochastic: bool) -> Result<()> {
     task.condition_index(condition)?;
     let mut policy = cog::learn::Policy::load(checkpoint).with_context(|| format!("{}: cannot load the policy", checkpoint.display()))?;

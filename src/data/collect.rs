@@ -185,10 +185,10 @@ fn run_episode(
 ) -> Result<EpisodeRecord> {
     let mut rng = ChaCha8Rng::seed_from_u64(episode_seed(spec.seed, e as u64));
     let (pi, condition) = plan.choose(&mut rng);
-    if !policies.contains_key(&pi) {
-        policies.insert(pi, make_policy(&spec.policies[pi].name, spec.options)?);
-    }
-    let policy = policies.get_mut(&pi).unwrap();
+    let policy = match policies.entry(pi) {
+        std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+        std::collections::hash_map::Entry::Vacant(e) => e.insert(make_policy(&spec.policies[pi].name, spec.options)?),
+    };
     let first = env.reset(condition, rng.gen())?;
     policy.reset(env, &mut rng);
     let t = spec.episode_len;

@@ -87,7 +87,7 @@ pub fn for_method<'a>(
         }
     };
     let first = build(&a)?;
-    if first.len() == 0 {
+    if first.is_empty() {
         bail!("{}: no transitions to train on (no successful episodes for bc_oracle?)", method.name());
     }
     let second = if b.is_empty() { None } else { Some(build(&b)?) };

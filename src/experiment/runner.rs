@@ -857,7 +857,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
             for c in &conditions {
                 let dir = out.join("rollouts").join(m.name()).join(c);
                 let stamp = dir.join("policy.txt");
-                let recorded = dir.join("episodes.csv").exists() && std::fs::read_to_string(&stamp).map_or(false, |s| s.trim() == cell);
+                let recorded = dir.join("episodes.csv").exists() && std::fs::read_to_string(&stamp).is_ok_and(|s| s.trim() == cell);
                 if !recorded {
                     if dir.exists() {
                         std::fs::remove_dir_all(&dir).with_context(|| format!("{}: cannot replace", dir.display()))?;
