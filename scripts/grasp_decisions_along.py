@@ -63,15 +63,17 @@ def main():
     cog = sys.argv[3] if len(sys.argv) > 3 else "target/release/cog"
     if not Path(cog).exists():
         sys.exit(f"{cog}: no such binary (cargo build --release)")
-    steps = kept_steps(config, seed, cog)
+    profiles = {}
+    for n in kept_steps(config, seed, cog):
+        r = subprocess.run([cog, "q-profile", config, "--seed", str(seed), "--step", str(n)], capture_output=True, text=True)
+        if r.returncode != 0:
+            sys.exit(r.stderr.strip())
+        profiles[n] = r.stdout
     for data in ["prior", "task"]:
         print(f"seed {seed}, {data} data, open fingers 0-0.5 cm above the cube:")
         print("step | rows | data close | mode closes | mode g | sigma | samples close | Q(pi) | Q(pi, close) | best g | valley")
-        for n in steps:
-            r = subprocess.run([cog, "q-profile", config, "--seed", str(seed), "--step", str(n)], capture_output=True, text=True)
-            if r.returncode != 0:
-                sys.exit(r.stderr.strip())
-            row, sweep = rows(r.stdout, data)
+        for n, text in profiles.items():
+            row, sweep = rows(text, data)
             if row is None or sweep is None:
                 print(f"{n} | (no such rows)")
                 continue
