@@ -655,13 +655,18 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
 /// Where `training.keep_checkpoints` keeps a cell's learner of phase `phase` after `step` steps
 /// (counted over all phases, as the curves count them).
 pub fn kept_checkpoint_path(cell_dir: &Path, phase: usize, step: u64) -> PathBuf {
-    cell_dir.join("checkpoints").join(format!("phase{phase}-step{step:06}.ckpt"))
+    kept_dir(cell_dir).join(format!("phase{phase}-step{step:06}.ckpt"))
+}
+
+/// The folder of a cell's kept checkpoints and policies.
+fn kept_dir(cell_dir: &Path) -> PathBuf {
+    cell_dir.join("checkpoints")
 }
 
 /// The steps of phase `phase`'s kept checkpoints in a cell folder, for an error message.
 fn kept_steps(cell_dir: &Path, phase: usize) -> String {
     let prefix = format!("phase{phase}-step");
-    let mut steps: Vec<u64> = std::fs::read_dir(cell_dir.join("checkpoints"))
+    let mut steps: Vec<u64> = std::fs::read_dir(kept_dir(cell_dir))
         .into_iter()
         .flatten()
         .flatten()
@@ -677,10 +682,10 @@ fn kept_steps(cell_dir: &Path, phase: usize) -> String {
 /// `training.keep_checkpoints`: the learner's checkpoint and its policy alone under
 /// `cells/CELL/checkpoints/` (each written under a temporary name and renamed).
 fn keep_checkpoint(learner: &Learner, cell_dir: &Path, phase: usize, step: u64) -> Result<()> {
-    let ck = kept_checkpoint_path(cell_dir, phase, step);
-    std::fs::create_dir_all(ck.parent().unwrap()).with_context(|| format!("{}: cannot create", cell_dir.join("checkpoints").display()))?;
-    learner.save_checkpoint(&ck)?;
-    learner.save_policy(&cell_dir.join("checkpoints").join(format!("policy-step{step:06}.pt")))
+    let dir = kept_dir(cell_dir);
+    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    learner.save_checkpoint(&kept_checkpoint_path(cell_dir, phase, step))?;
+    learner.save_policy(&dir.join(format!("policy-step{step:06}.pt")))
 }
 
 /// A line for the user: above the progress bars when they are drawn, else on stderr.
@@ -1229,14 +1234,15 @@ fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset, na
             let _ = a.narrow(1, GRIPPER_ACTION as i64, 1).fill_(v);
             l.q_min(&o, &a).mean(tch::Kind::Float).double_value(&[])
         };
-        let pi = l.act_deterministic(&o);
+        // One pass of the actor: its mode (as `act_deterministic`) and its gripper's spread.
+        let d = tch::no_grad(|| l.acting_policy().dist(&o));
+        let pi = tch::no_grad(|| d.mode());
         let g = pi.narrow(1, GRIPPER_ACTION as i64, 1);
         let pi_close = g.lt(-0.5).to_kind(tch::Kind::Float).mean(tch::Kind::Float).double_value(&[]);
         let q_pi = l.q_min(&o, &pi).mean(tch::Kind::Float).double_value(&[]);
         // The actor's own spread of the gripper command before the tanh, and how often its
         // samples close (tanh(μ + σε) < −0.5): Φ((atanh(−0.5) − μ)/σ), averaged over the rows.
         let (sigma, p_close) = tch::no_grad(|| {
-            let d = l.acting_policy().dist(&o);
             let mu = d.mean.narrow(1, GRIPPER_ACTION as i64, 1);
             let sd = d.log_std.narrow(1, GRIPPER_ACTION as i64, 1).exp();
             let z: Tensor = ((-0.5f64).atanh() - mu) / &sd;
