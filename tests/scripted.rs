@@ -95,6 +95,7 @@ const MEASURED: &[(&str, f64)] = &[
     ("top_drawer_close", 0.95),
     ("close_top_open_bottom", 0.85),
     ("close_top_open_bottom_suboptimal", 0.08),
+    ("close_top_open_bottom_direct", 0.84),
     ("move_obstruction", 0.97),
     ("grasp_distractor", 0.38),
     ("pick_place_distractor", 0.46),
@@ -146,7 +147,7 @@ fn pick_place_success_rates_stay_in_their_bands() {
 
 #[test]
 fn drawer_skill_success_rates_stay_in_their_bands() {
-    check_band(&["drawer_open", "drawer_open_suboptimal", "drawer_close", "top_drawer_close", "close_top_open_bottom", "close_top_open_bottom_suboptimal", "move_obstruction"]);
+    check_band(&["drawer_open", "drawer_open_suboptimal", "drawer_close", "top_drawer_close", "close_top_open_bottom", "close_top_open_bottom_suboptimal", "close_top_open_bottom_direct", "move_obstruction"]);
 }
 
 #[test]
@@ -961,6 +962,7 @@ fn chain_lengths() {
         (Drawer, "open_drawer", &["take_target"]),
         (Drawer, "closed_drawer", &["drawer_open", "take_target"]),
         (Drawer, "blocked_top_open", &["close_top_open_bottom", "take_target"]),
+        (Drawer, "blocked_top_open", &["close_top_open_bottom_direct", "take_target"]),
         (Drawer, "blocked_top_open", &["top_drawer_close", "drawer_open", "take_target"]),
         (Drawer, "blocked_top_open", &["drawer_open", "take_target"]),
         (Drawer, "blocked_obstacle", &["move_obstruction", "drawer_open", "take_target"]),
@@ -1008,4 +1010,51 @@ fn lower_top_drawer_pushes_let_a_straight_descent_pass_the_front() {
     assert_eq!((at_site.shut, lower.shut), (30, 30), "every close shuts the drawer");
     assert!(at_site.past_front <= 24, "at the site's height some descents catch: {at_site:?}");
     assert!(lower.past_front >= 27 && lower.past_front > at_site.past_front + 3, "18 mm lower they pass: {lower:?} against {at_site:?}");
+}
+
+/// `close_top_open_bottom_direct` runs on from the top drawer's close into the bottom opening, as
+/// roboverse's `DrawerCloseOpenTransfer` does: between the close and the fingers' arrival in the
+/// bottom handle's gap it never rises more than 3 cm above the push (the neutral pose is ~7 cm
+/// higher), and it gets there in fewer steps than `close_top_open_bottom`, which backs off, goes
+/// to neutral and approaches from the neutral height (and does rise). Same seeds for both.
+#[test]
+fn the_direct_close_then_open_runs_on_from_the_close() {
+    let mut summary = Vec::new();
+    for name in ["close_top_open_bottom", "close_top_open_bottom_direct"] {
+        let (spec, mut env, mut policy) = script_env(name);
+        let hook = env.sim.model.site("bottom_handle_hook").unwrap();
+        let push = env.sim.model.site("top_drawer_push").unwrap();
+        let (mut reached, mut steps, mut highest) = (0usize, 0usize, f64::NEG_INFINITY);
+        for seed in 33_000..33_020u64 {
+            env.reset(spec.conditions[0], seed).unwrap();
+            let push_z = env.sim.data.site_xpos(push)[2];
+            let (mut closed_at, mut top, mut done) = (None, f64::NEG_INFINITY, false);
+            run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed), |env, _| {
+                if done {
+                    return;
+                }
+                if closed_at.is_none() && event(env, "top_drawer_closed") > 0.5 {
+                    closed_at = Some(env.t());
+                }
+                if let Some(t0) = closed_at {
+                    top = top.max(env.sim.robot.ee_pos(&env.sim.data)[2] - push_z);
+                    if fingers_in_the_handles_gap(env, hook) {
+                        reached += 1;
+                        steps += env.t() - t0;
+                        done = true;
+                    }
+                }
+            });
+            if done {
+                highest = highest.max(top);
+            }
+        }
+        assert!(reached >= 15, "{name}: only {reached} of 20 episodes closed the top drawer and reached the bottom handle's gap");
+        summary.push((name, steps as f64 / reached as f64, highest));
+    }
+    println!("{summary:?}");
+    let [(_, neutral_steps, neutral_top), (_, direct_steps, direct_top)] = summary[..] else { unreachable!() };
+    assert!(neutral_top > 0.05, "close_top_open_bottom rose only {neutral_top:.3} m above the push: the test does not see its neutral");
+    assert!(direct_top < 0.03, "the direct close-then-open rose {direct_top:.3} m above the push between the close and the handle");
+    assert!(direct_steps + 5.0 < neutral_steps, "the direct close-then-open took {direct_steps:.1} steps from the close to the handle, against {neutral_steps:.1} with the neutral between");
 }

@@ -586,7 +586,7 @@ impl Loaded {
                     None => crate::data::collect::default_policies(c.task, kind).iter().any(|p| crate::scripted::reads_push_drop(&p.name)),
                 };
                 if !reads {
-                    bail!("{key}.push_drop: only the drawer's top-drawer closes read it (top_drawer_close, close_top_open_bottom, close_top_open_bottom_suboptimal), and this mixture has none");
+                    bail!("{key}.push_drop: only the drawer's top-drawer closes read it (top_drawer_close, close_top_open_bottom, close_top_open_bottom_suboptimal, close_top_open_bottom_direct), and this mixture has none");
                 }
             }
             crate::scripted::Options { gripper_noise: d.gripper_noise, ..Default::default() }.validate_gripper_noise(&format!("{key}.gripper_noise"))?;

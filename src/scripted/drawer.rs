@@ -72,6 +72,11 @@ const DITHERED_SPEED: f64 = 0.5;
 /// Randomised: position along the bar ±2 cm, depth 3–4 cm, the reach threshold, and the speed.
 /// `Stroke::Dithered` hooks as the opening does and then dithers (see `drawer_open_suboptimal`).
 fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) -> Vec<Goal> {
+    hook_and_move_from(env, rng, stroke, APPROACH_Z)
+}
+
+/// `hook_and_move` whose approach to above the hook point runs at `approach_z` (ee z).
+fn hook_and_move_from(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke, approach_z: f64) -> Vec<Goal> {
     let hook = site(env, "bottom_handle_hook");
     let jx = uniform(rng, -0.02, 0.02);
     let depth = uniform(rng, 0.03, 0.04);
@@ -85,7 +90,7 @@ fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) -> Vec
     };
     let speed = uniform(rng, 0.5, 0.8) * pace;
     let mut goals = vec![
-        mv(Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(APPROACH_Z) }, ALONG_X, Grip::Close, APPROACH_WITHIN, 16),
+        mv(Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(approach_z) }, ALONG_X, Grip::Close, APPROACH_WITHIN, 16),
         Goal::Move { to: Point::Site { site: hook, offset: [jx, oy, 0.0], z: Some(depth) }, yaw: ALONG_X, grip: Grip::Close, within: reach, floor: f64::NEG_INFINITY, limit: 10, speed: 0.7 },
         Goal::Slide { dy, yaw: ALONG_X, grip: Grip::Close, until, limit, speed, reverse },
     ];
@@ -98,8 +103,15 @@ fn hook_and_move(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke) -> Vec
 }
 
 /// Push the open top drawer closed with closed fingers, 3 cm in front of its front face, at
-/// `drop` below the push site.
+/// `drop` below the push site; then back off 4 cm and up 3 cm.
 fn push_top_closed(env: &Environment, rng: &mut ChaCha8Rng, drop: f64) -> Vec<Goal> {
+    let mut goals = push_top(env, rng, drop);
+    goals.push(mv(Point::Anchor { offset: [0.0, -0.04, 0.03], z: None }, ALONG_X, Grip::Close, 0.02, 6));
+    goals
+}
+
+/// The push of `push_top_closed` alone, ending where the drawer shut.
+fn push_top(env: &Environment, rng: &mut ChaCha8Rng, drop: f64) -> Vec<Goal> {
     let push = site(env, "top_drawer_push");
     let jx = uniform(rng, -0.03, 0.03);
     let reach = gauss(rng, 0.012, 0.004, 0.004, 0.02);
@@ -112,7 +124,6 @@ fn push_top_closed(env: &Environment, rng: &mut ChaCha8Rng, drop: f64) -> Vec<Go
         Goal::Move { to: front, yaw: ALONG_X, grip: Grip::Close, within: reach, floor: f64::NEG_INFINITY, limit: 8, speed: 0.7 },
         // The fingers start 3 cm in front of the drawer face.
         Goal::Slide { dy: SLIDE + 0.03, yaw: ALONG_X, grip: Grip::Close, until, limit: 14, speed, reverse: 0.0 },
-        mv(Point::Anchor { offset: [0.0, -0.04, 0.03], z: None }, ALONG_X, Grip::Close, 0.02, 6),
     ]
 }
 
@@ -159,6 +170,20 @@ fn close_top_then_open(env: &Environment, rng: &mut ChaCha8Rng, stroke: Stroke, 
 /// From blocked 1: close the top drawer, neutral (= the closed-drawer start), open the bottom one.
 pub fn close_top_open_bottom(env: &Environment, rng: &mut ChaCha8Rng, opts: &Options) -> (Vec<Goal>, Check) {
     close_top_then_open(env, rng, Stroke::Pull, opts.push_drop)
+}
+
+/// From blocked 1, as roboverse's `DrawerCloseOpenTransfer` runs it (read there, not copied):
+/// close the top drawer, then straight on into the opening — no back-off, no neutral between —
+/// whose approach runs at the push's height to above the hook point, then down into the gap.
+/// The fingers leave the shut front backwards, so the gripper's servo box, which may overhang
+/// the front's top edge after the push, slides off it before the descent (the straight descent
+/// that COG's actor took from the push's end instead caught it there: results/README.md,
+/// session 34). Not in the default mixture (`default_policies`).
+pub fn close_top_open_bottom_direct(env: &Environment, rng: &mut ChaCha8Rng, opts: &Options) -> (Vec<Goal>, Check) {
+    let push_z = env.sim.data.site_xpos(site(env, "top_drawer_push"))[2] - opts.push_drop;
+    let mut goals = push_top(env, rng, opts.push_drop);
+    goals.extend(hook_and_move_from(env, rng, Stroke::Pull, push_z));
+    (finish(goals, Grip::Open), Check::EventAbove("bottom_drawer_open_fraction", 0.95))
 }
 
 /// The suboptimal close-then-open of the original's blocked-1 prior (roboverse's

@@ -54,6 +54,7 @@ pub const NAMES: &[&str] = &[
     "top_drawer_close",
     "close_top_open_bottom",
     "close_top_open_bottom_suboptimal",
+    "close_top_open_bottom_direct",
     "move_obstruction",
     "grasp_distractor",
     "pick_place_distractor",
@@ -104,7 +105,9 @@ pub const NAMES: &[&str] = &[
 /// Added without a raise, as no mixture that existed draws them (the others' streams are
 /// unchanged): `drawer_open_suboptimal` and `close_top_open_bottom_suboptimal` (session 15),
 /// for priors of one condition as the original's (results/README.md); `grasp_retry` (session 38),
-/// for a pick-place prior whose grasps retry when the cube did not come up with them.
+/// for a pick-place prior whose grasps retry when the cube did not come up with them;
+/// `close_top_open_bottom_direct` (session 40), the close-then-open that runs on from the close
+/// into the opening without the neutral between, as the original's.
 ///
 /// Up to 15 the version was one for both tasks; from here on each task's scripts have their own
 /// (`scripts_version`), so a change to one task's scripts keeps the other task's cells.
@@ -154,6 +157,7 @@ pub fn spec(name: &str) -> Result<PolicySpec> {
         "top_drawer_close" => s(Drawer, &["blocked_top_open"], false),
         "close_top_open_bottom" => s(Drawer, &["blocked_top_open"], false),
         "close_top_open_bottom_suboptimal" => s(Drawer, &["blocked_top_open"], false),
+        "close_top_open_bottom_direct" => s(Drawer, &["blocked_top_open"], false),
         "move_obstruction" => s(Drawer, &["blocked_obstacle"], false),
         "grasp_distractor" => s(Drawer, ALL_DRAWER, false),
         "pick_place_distractor" => s(Drawer, ALL_DRAWER, false),
@@ -256,7 +260,7 @@ pub const MAX_PUSH_DROP: f64 = 0.03;
 
 /// Whether policy `name` reads `Options::push_drop` (it closes the top drawer).
 pub fn reads_push_drop(name: &str) -> bool {
-    matches!(name, "top_drawer_close" | "close_top_open_bottom" | "close_top_open_bottom_suboptimal")
+    matches!(name, "top_drawer_close" | "close_top_open_bottom" | "close_top_open_bottom_suboptimal" | "close_top_open_bottom_direct")
 }
 
 /// Whether policy `name` reads `Options::reversal`.
@@ -287,6 +291,7 @@ pub fn make_with(name: &str, options: Options) -> Result<Box<dyn Policy>> {
         "top_drawer_close" => ("top_drawer_close", drawer::top_drawer_close),
         "close_top_open_bottom" => ("close_top_open_bottom", drawer::close_top_open_bottom),
         "close_top_open_bottom_suboptimal" => ("close_top_open_bottom_suboptimal", drawer::close_top_open_bottom_suboptimal),
+        "close_top_open_bottom_direct" => ("close_top_open_bottom_direct", drawer::close_top_open_bottom_direct),
         "move_obstruction" => ("move_obstruction", drawer::move_obstruction),
         "grasp_distractor" => ("grasp_distractor", drawer::grasp_distractor),
         "pick_place_distractor" => ("pick_place_distractor", drawer::pick_place_distractor),
