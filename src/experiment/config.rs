@@ -586,7 +586,8 @@ impl Loaded {
                     None => crate::data::collect::default_policies(c.task, kind).iter().any(|p| crate::scripted::reads_push_drop(&p.name)),
                 };
                 if !reads {
-                    bail!("{key}.push_drop: only the drawer's top-drawer closes read it (top_drawer_close, close_top_open_bottom, close_top_open_bottom_suboptimal, close_top_open_bottom_direct), and this mixture has none");
+                    let closes: Vec<&str> = crate::scripted::NAMES.iter().copied().filter(|n| crate::scripted::reads_push_drop(n)).collect();
+                    bail!("{key}.push_drop: only the drawer's top-drawer closes read it ({}), and this mixture has none", closes.join(", "));
                 }
             }
             crate::scripted::Options { gripper_noise: d.gripper_noise, ..Default::default() }.validate_gripper_noise(&format!("{key}.gripper_noise"))?;
