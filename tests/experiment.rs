@@ -518,6 +518,8 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
         (format!("{good}\n[learner.policy_average]\ndecay = 0.99\nform = 100\n"), "learner.policy_average.form", "unknown field"),
         (good.replace("[learner]\n", "[learner]\nactor_layer_norm = \"batch\"\n"), "learner.actor_layer_norm", "unknown variant `batch`, expected `affine` or `plain`"),
         (good.replace("[learner]\n", "[learner]\nactor_layer_norm = \"affine\"\n").replace(r#"obs = "state""#, r#"obs = "pixels""#), "learner.actor_layer_norm", "only the state MLPs"),
+        (good.replace("[learner]\n", "[learner]\nactor_leaky_relu = true\n").replace(r#"obs = "state""#, r#"obs = "pixels""#), "learner.actor_leaky_relu", "only the state MLPs"),
+        (good.replace("[learner]\n", "[learner]\nactor_leaky_relu = 0.01\n"), "learner.actor_leaky_relu", "invalid type"),
         (
             format!("{}\n[learner.recycle_dormant]\nevery = 100\nthreshold = 0.1\n", good.replace("[learner]\n", "[learner]\nactor_layer_norm = \"affine\"\n")),
             "learner.actor_layer_norm",
@@ -692,7 +694,7 @@ fn state_inputs_are_standardised_by_the_training_data_and_the_policy_file_keeps_
     // The same weights with and without the standardisation act differently; the saved policy
     // carries it, so the loaded policy acts as the trained one.
     let dir = tempfile::tempdir().unwrap();
-    let net = NetConfig::State { obs_dim: 3, hidden: vec![16], norm: Some(n), actor_layer_norm: None };
+    let net = NetConfig::State { obs_dim: 3, hidden: vec![16], norm: Some(n), actor_layer_norm: None, actor_leaky_relu: false };
     let bc = Bc::new(&BcConfig { net, act_dim: 8, ..Default::default() }).unwrap();
     let path = dir.path().join("p.pt");
     bc.save_policy(&path).unwrap();
@@ -701,7 +703,7 @@ fn state_inputs_are_standardised_by_the_training_data_and_the_policy_file_keeps_
     let a = Vec::<f32>::try_from(p.act_batch(&obs, true).view([-1])).unwrap();
     let b = Vec::<f32>::try_from(bc.act_deterministic(&obs).view([-1])).unwrap();
     assert_eq!(a, b);
-    let raw = NetConfig::State { obs_dim: 3, hidden: vec![16], norm: None, actor_layer_norm: None };
+    let raw = NetConfig::State { obs_dim: 3, hidden: vec![16], norm: None, actor_layer_norm: None, actor_leaky_relu: false };
     let bc_raw = Bc::new(&BcConfig { net: raw, act_dim: 8, ..Default::default() }).unwrap();
     let c = Vec::<f32>::try_from(bc_raw.act_deterministic(&obs).view([-1])).unwrap();
     assert_ne!(a, c, "same seed, same weights: only the standardisation differs");

@@ -7,7 +7,7 @@ use learn_support::*;
 
 fn cfg() -> CqlConfig {
     // bc_warmstart_steps 5 so the 12-step runs cross from the BC phase into the Q phase.
-    CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None }, act_dim: 2, seed: 11, batch_size: 64, bc_warmstart_steps: 5, ..Default::default() }
+    CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None, actor_leaky_relu: false }, act_dim: 2, seed: 11, batch_size: 64, bc_warmstart_steps: 5, ..Default::default() }
 }
 
 fn run(l: &mut Cql, data: &mut InMemory, n: usize) -> Vec<TrainStats> {
@@ -66,11 +66,11 @@ fn checkpoint_resume_is_bitwise_identical() {
 
     // Same layers, other observation statistics (datasets collected again): an error that says so.
     let norm = Some(ObsNorm { mean: vec![0.5, 0.5], std: vec![2.0, 2.0] });
-    let mut other = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm, actor_layer_norm: None }, ..cfg() }).unwrap();
+    let mut other = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm, actor_layer_norm: None, actor_leaky_relu: false }, ..cfg() }).unwrap();
     let e = other.load_checkpoint(&ck).unwrap_err().to_string();
     assert!(e.contains("observation statistics") && e.contains("cql.ckpt"), "{e}");
     // Other layers: the general error.
-    let mut wider = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![64, 64], norm: None, actor_layer_norm: None }, ..cfg() }).unwrap();
+    let mut wider = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![64, 64], norm: None, actor_layer_norm: None, actor_leaky_relu: false }, ..cfg() }).unwrap();
     let e = wider.load_checkpoint(&ck).unwrap_err().to_string();
     assert!(e.contains("networks differ"), "{e}");
 }
@@ -186,7 +186,7 @@ fn recycling_dormant_units_keeps_outputs_and_resumes() {
 fn layer_normalised_actors_keep_their_units_and_resume() {
     use cog::learn::nets::LayerNormKind::{self, Affine, Plain};
     cog::device::set_torch_threads(1);
-    let with = |k: LayerNormKind| CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: Some(k) }, ..cfg() };
+    let with = |k: LayerNormKind| CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: Some(k), actor_leaky_relu: false }, ..cfg() };
     let obs = tch::Tensor::from_slice(&[0.1f32, -0.2, 0.5, 0.3, -0.7, 0.9, 0.0, 0.0]).view([4, 2]);
     let silence = |l: &Cql| {
         tch::no_grad(|| {
@@ -233,6 +233,47 @@ fn layer_normalised_actors_keep_their_units_and_resume() {
         let s = states_of(&data, 16);
         assert!(Policy::load(&pf).unwrap().act_batch(&s, true).equal(&full.act_deterministic(&s)), "{kind:?}");
     }
+}
+
+/// The leaky actor (`actor_leaky_relu`): where a bias of −100 silences the paper's last layer
+/// the policy ignores the state and that layer never trains again; the leaky layer's policy still
+/// reads the state and its layer trains. Seeded, resumes bit for bit, its policy file loads alone.
+#[test]
+fn leaky_actors_still_train_a_silenced_layer_and_resume() {
+    cog::device::set_torch_threads(1);
+    let leaky = CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None, actor_leaky_relu: true }, ..cfg() };
+    let obs = tch::Tensor::from_slice(&[0.1f32, -0.2, 0.5, 0.3, -0.7, 0.9, 0.0, 0.0]).view([4, 2]);
+    let last_layer = |l: &Cql| Vec::<f32>::try_from(&l.policy.trunk.layers.last().unwrap().w.detach().contiguous().view([-1])).unwrap();
+    let mut data = union(7);
+    for (c, is_leaky) in [(cfg(), false), (leaky.clone(), true)] {
+        let mut l = Cql::new(&c).unwrap();
+        tch::no_grad(|| {
+            let _ = l.policy.trunk.layers.last().unwrap().b.shallow_clone().fill_(-100.0);
+        });
+        let (d, units) = l.policy.dist_and_units(&obs);
+        assert_eq!(units, 0.0, "leaky {is_leaky}: no unit is above zero");
+        let reads_state = !d.mean.get(0).allclose(&d.mean.get(1), 1e-6, 1e-7, false);
+        assert_eq!(reads_state, is_leaky, "leaky {is_leaky}: does the silenced actor's mean depend on the state?");
+        let before = last_layer(&l);
+        run(&mut l, &mut data, 6);
+        assert_eq!(last_layer(&l) != before, is_leaky, "leaky {is_leaky}: does the silenced layer train?");
+    }
+
+    let mut full = Cql::new(&leaky).unwrap();
+    let straight = run(&mut full, &mut data, 10);
+    assert_eq!(straight, run(&mut Cql::new(&leaky).unwrap(), &mut data, 10), "same seed, same run");
+    assert_ne!(straight, run(&mut Cql::new(&cfg()).unwrap(), &mut data, 10), "the leaky ReLU changes the run");
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("leaky.ckpt");
+    let (resumed, rest) = resumed(&leaky, &mut data, &ck, 4, 6);
+    assert_eq!(&straight[4..], &rest[..]);
+    assert_eq!(all_params(&full), all_params(&resumed));
+    let e = Cql::new(&cfg()).unwrap().load_checkpoint(&ck).unwrap_err().to_string();
+    assert!(e.contains("networks differ"), "{e}");
+    let pf = dir.path().join("leaky.policy");
+    full.save_policy(&pf).unwrap();
+    let s = states_of(&data, 16);
+    assert!(Policy::load(&pf).unwrap().act_batch(&s, true).equal(&full.act_deterministic(&s)));
 }
 
 /// `policy_average`: the actor trains exactly as without it, the learner acts with the average
@@ -293,7 +334,7 @@ fn bc_checkpoint_resume_is_identical() {
     cog::device::set_torch_threads(1);
     let dir = tempfile::tempdir().unwrap();
     let ck = dir.path().join("bc.ckpt");
-    let c = BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None }, act_dim: 2, batch_size: 64, entropy_weight: 0.1, ..Default::default() };
+    let c = BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None, actor_leaky_relu: false }, act_dim: 2, batch_size: 64, entropy_weight: 0.1, ..Default::default() };
     let mut d = union(3);
     let mut full = Bc::new(&c).unwrap();
     let straight: Vec<_> = (0..8).map(|_| full.train_step(&mut d).unwrap()).collect();
@@ -314,7 +355,7 @@ fn policy_file_loads_alone_and_bc_init() {
     let dir = tempfile::tempdir().unwrap();
     let pf = dir.path().join("bc.policy");
     let mut d = union(4);
-    let mut bc = Bc::new(&BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None }, act_dim: 2, batch_size: 64, ..Default::default() }).unwrap();
+    let mut bc = Bc::new(&BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None, actor_leaky_relu: false }, act_dim: 2, batch_size: 64, ..Default::default() }).unwrap();
     for _ in 0..20 {
         bc.train_step(&mut d).unwrap();
     }

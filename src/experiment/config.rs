@@ -235,6 +235,12 @@ pub struct LearnerConfig {
     /// `src/learn/nets.rs`. Left out of the settings hash when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub actor_layer_norm: Option<crate::learn::nets::LayerNormKind>,
+    /// `true`: leaky ReLU (slope 0.01) in the policy's hidden layers (state MLPs; every method's
+    /// policy). Absent or `false`: the paper's ReLU. Not in the paper: see
+    /// `NetConfig::State::actor_leaky_relu` in `src/learn/nets.rs`. Left out of the settings
+    /// hash when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actor_leaky_relu: Option<bool>,
     /// `[learner.advantage_bc]`: add advantage-weighted behaviour cloning to the CQL learners'
     /// actor loss (COG, no prior data, BC-init; not SAC). Not in the paper: see `AdvantageBc` in
     /// `src/learn/actor_critic.rs`. Absent: the paper's actor loss. Left out of the settings hash
@@ -283,6 +289,7 @@ impl LearnerConfig {
             hidden,
             augment,
             actor_layer_norm,
+            actor_leaky_relu,
             advantage_bc,
             policy_lr_decay,
             recycle_dormant,
@@ -298,6 +305,7 @@ impl LearnerConfig {
             hidden,
             augment,
             actor_layer_norm,
+            actor_leaky_relu,
             // CQL and SAC; BC ignores rewards.
             discount: discount.filter(|_| rl),
             tau: tau.filter(|_| rl),
@@ -630,6 +638,9 @@ impl Loaded {
                 bail!("learner.actor_layer_norm: recycling dormant units keeps the outputs only without layer norm; remove one of actor_layer_norm and [learner.recycle_dormant]");
             }
         }
+        if c.learner.actor_leaky_relu == Some(true) && matches!(c.obs, ObsMode::Pixels) {
+            bail!("learner.actor_leaky_relu: only the state MLPs have it; remove it for obs = \"pixels\"");
+        }
         if let Some(h) = &c.learner.hidden {
             if h.is_empty() || h.iter().any(|&w| w <= 0) {
                 bail!("learner.hidden: positive layer widths, e.g. [256, 256, 256]");
@@ -771,6 +782,7 @@ mod tests {
         assert_eq!(same(&load("policy_lr = 3e-4", "")), vec![]);
         assert_eq!(same(&load("hidden = [64, 64]", "")), vec![]);
         assert_eq!(same(&load("actor_layer_norm = \"plain\"", "")), vec![]);
+        assert_eq!(same(&load("actor_leaky_relu = true", "")), vec![]);
         assert_eq!(methods(same(&load("", "bc_init_steps = 700"))), methods(vec![Cog, NoPrior, BcAll, BcOracle, Sac]));
         // The quickstart sets CQL's keys and the warm start, so only the CQL methods but
         // BC-init read all of it; a config with no learner keys gives every method its hash.

@@ -200,6 +200,7 @@ fn net_config(loaded: &Loaded, obs_dim: usize, stats: &Option<ObsNorm>) -> NetCo
             hidden: l.hidden.clone().unwrap_or_else(crate::learn::nets::mlp_default),
             norm: if l.normalize_obs.unwrap_or(true) { stats.clone() } else { None },
             actor_layer_norm: l.actor_layer_norm,
+            actor_leaky_relu: l.actor_leaky_relu.unwrap_or(false),
         },
     }
 }

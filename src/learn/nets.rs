@@ -51,7 +51,19 @@ pub enum NetConfig {
         /// sessions 35–36). The Q-functions are unchanged.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         actor_layer_norm: Option<LayerNormKind>,
+        /// Leaky ReLU (negative slope 0.01, torch's default) instead of ReLU in the policy's
+        /// hidden layers, so that a unit below zero at a state still passes a gradient there.
+        /// Not in the paper or the original code (`false` there: "ReLU throughout", Appendix
+        /// A.2): a drawer actor whose last layer has no unit active at the closed drawer's start
+        /// cannot follow its critic there (results/README.md, sessions 35 and 41). The
+        /// Q-functions are unchanged.
+        #[serde(default, skip_serializing_if = "is_false")]
+        actor_leaky_relu: bool,
     },
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 /// Which layer norm the policy's hidden layers have (see `NetConfig::State::actor_layer_norm`).
@@ -120,7 +132,7 @@ impl NetConfig {
         NetConfig::Pixels { augment: true, crop_pad: 4 }
     }
     pub fn state(obs_dim: i64) -> Self {
-        NetConfig::State { obs_dim, hidden: mlp_default(), norm: None, actor_layer_norm: None }
+        NetConfig::State { obs_dim, hidden: mlp_default(), norm: None, actor_layer_norm: None, actor_leaky_relu: false }
     }
     /// The same networks without the input standardisation's statistics: what two configs
     /// whose data differ, and nothing else, have in common.
@@ -130,6 +142,10 @@ impl NetConfig {
             *norm = None;
         }
         c
+    }
+    /// Whether the policy's hidden layers use leaky ReLU (state MLPs only).
+    pub fn actor_leaky_relu(&self) -> bool {
+        matches!(self, NetConfig::State { actor_leaky_relu: true, .. })
     }
     /// The policy's hidden layers' layer norm, if any (state MLPs only).
     pub fn actor_layer_norm(&self) -> Option<LayerNormKind> {
@@ -463,11 +479,13 @@ pub struct Trunk {
     layer_norm: Option<LayerNormKind>,
     /// Per hidden layer, the affine layer norm's gain and bias (empty otherwise).
     pub layer_norms: Vec<(Tensor, Tensor)>,
+    /// Leaky ReLU instead of ReLU (`NetConfig::State::actor_leaky_relu`).
+    leaky: bool,
 }
 
 impl Trunk {
-    /// `layer_norm`: each hidden layer is Linear → LayerNorm → ReLU.
-    fn new(cfg: &NetConfig, init: &FcInit, layer_norm: Option<LayerNormKind>, rng: &mut ChaCha8Rng, dev: Device) -> Self {
+    /// `layer_norm`: each hidden layer is Linear → LayerNorm → ReLU; `leaky`: leaky ReLU.
+    fn new(cfg: &NetConfig, init: &FcInit, layer_norm: Option<LayerNormKind>, leaky: bool, rng: &mut ChaCha8Rng, dev: Device) -> Self {
         let enc = cfg.is_pixels().then(|| ConvEncoder::new(rng, dev));
         let mut layers = Vec::new();
         let mut inp = feature_dim(cfg);
@@ -480,20 +498,26 @@ impl Trunk {
         } else {
             Vec::new()
         };
-        Trunk { enc, norm: cfg.norm_tensors(dev), layers, layer_norm, layer_norms }
+        Trunk { enc, norm: cfg.norm_tensors(dev), layers, layer_norm, layer_norms, leaky }
     }
 
-    /// Hidden layer `i` on its input: ReLU(Linear(x)), or ReLU(LayerNorm(Linear(x))).
+    /// Hidden layer `i` on its input: ReLU(Linear(x)), or ReLU(LayerNorm(Linear(x))); leaky
+    /// ReLU in place of ReLU with `leaky`.
     fn hidden(&self, i: usize, x: &Tensor) -> Tensor {
         let y = self.layers[i].forward(x);
         let width = [y.size()[y.dim() - 1]];
-        match self.layer_norm {
-            None => y.relu(),
-            Some(LayerNormKind::Plain) => y.layer_norm(width, None::<&Tensor>, None::<&Tensor>, 1e-5, false).relu(),
+        let y = match self.layer_norm {
+            None => y,
+            Some(LayerNormKind::Plain) => y.layer_norm(width, None::<&Tensor>, None::<&Tensor>, 1e-5, false),
             Some(LayerNormKind::Affine) => {
                 let (g, b) = &self.layer_norms[i];
-                y.layer_norm(width, Some(g), Some(b), 1e-5, false).relu()
+                y.layer_norm(width, Some(g), Some(b), 1e-5, false)
             }
+        };
+        if self.leaky {
+            y.leaky_relu()
+        } else {
+            y.relu()
         }
     }
 
@@ -530,6 +554,7 @@ impl Trunk {
             layers: self.layers.iter().map(Linear::detached_copy).collect(),
             layer_norm: self.layer_norm,
             layer_norms: self.layer_norms.iter().map(|(g, b)| (detached_copy(g), detached_copy(b))).collect(),
+            leaky: self.leaky,
         }
     }
 
@@ -558,7 +583,7 @@ pub struct VNet {
 impl VNet {
     pub fn new(cfg: &NetConfig, rng: &mut ChaCha8Rng, dev: Device) -> Self {
         let init = cfg.fc_init();
-        let trunk = Trunk::new(cfg, &init, None, rng, dev);
+        let trunk = Trunk::new(cfg, &init, None, false, rng, dev);
         let out = Linear::new(rng, trunk.width(cfg), 1, init.last_w, None, dev);
         VNet { trunk, out }
     }
@@ -625,7 +650,7 @@ impl Gaussian {
 impl PolicyNet {
     pub fn new(cfg: &NetConfig, act_dim: i64, rng: &mut ChaCha8Rng, dev: Device) -> Self {
         let init = cfg.fc_init();
-        let trunk = Trunk::new(cfg, &init, cfg.actor_layer_norm(), rng, dev);
+        let trunk = Trunk::new(cfg, &init, cfg.actor_layer_norm(), cfg.actor_leaky_relu(), rng, dev);
         let inp = trunk.width(cfg);
         let mean = Linear::new(rng, inp, act_dim, init.last_w, None, dev);
         let log_std = Linear::new(rng, inp, act_dim, init.last_w, None, dev);
