@@ -214,24 +214,8 @@ fn layer_normalised_actors_keep_their_units_and_resume() {
             assert_eq!(l.policy.dist_and_units(&obs).1, 0.0, "the affine norm's own bias can silence it");
         }
 
-        let mut data = union(6);
-        let mut full = Cql::new(&c).unwrap();
-        let straight = run(&mut full, &mut data, 10);
+        let straight = another_policy_network_trains_seeded_and_resumes(&c, &mut union(6), &format!("{kind:?}"));
         assert!(straight.iter().all(|s| s.actor_units > 4.0), "{kind:?}: {:?}", straight.iter().map(|s| s.actor_units).collect::<Vec<_>>());
-        assert_eq!(straight, run(&mut Cql::new(&c).unwrap(), &mut data, 10), "same seed, same run");
-        assert_ne!(straight, run(&mut Cql::new(&cfg()).unwrap(), &mut data, 10), "the layer norm changes the run");
-        let dir = tempfile::tempdir().unwrap();
-        let ck = dir.path().join("ln.ckpt");
-        let (resumed, rest) = resumed(&c, &mut data, &ck, 4, 6);
-        assert_eq!(&straight[4..], &rest[..]);
-        assert_eq!(all_params(&full), all_params(&resumed));
-        let e = Cql::new(&cfg()).unwrap().load_checkpoint(&ck).unwrap_err().to_string();
-        assert!(e.contains("networks differ"), "{e}");
-
-        let pf = dir.path().join("ln.policy");
-        full.save_policy(&pf).unwrap();
-        let s = states_of(&data, 16);
-        assert!(Policy::load(&pf).unwrap().act_batch(&s, true).equal(&full.act_deterministic(&s)), "{kind:?}");
     }
 }
 
@@ -259,21 +243,29 @@ fn leaky_actors_still_train_a_silenced_layer_and_resume() {
         assert_eq!(last_layer(&l) != before, is_leaky, "leaky {is_leaky}: does the silenced layer train?");
     }
 
-    let mut full = Cql::new(&leaky).unwrap();
-    let straight = run(&mut full, &mut data, 10);
-    assert_eq!(straight, run(&mut Cql::new(&leaky).unwrap(), &mut data, 10), "same seed, same run");
-    assert_ne!(straight, run(&mut Cql::new(&cfg()).unwrap(), &mut data, 10), "the leaky ReLU changes the run");
+    another_policy_network_trains_seeded_and_resumes(&leaky, &mut data, "leaky");
+}
+
+/// A learner whose policy network differs from `cfg()`'s (`what` names it): 10 steps are
+/// seeded and differ from `cfg()`'s, a checkpoint resumes them bit for bit and `cfg()`'s learner
+/// refuses it, and the policy file loads alone. The 10 steps' stats.
+fn another_policy_network_trains_seeded_and_resumes(c: &CqlConfig, data: &mut InMemory, what: &str) -> Vec<TrainStats> {
+    let mut full = Cql::new(c).unwrap();
+    let straight = run(&mut full, data, 10);
+    assert_eq!(straight, run(&mut Cql::new(c).unwrap(), data, 10), "{what}: same seed, same run");
+    assert_ne!(straight, run(&mut Cql::new(&cfg()).unwrap(), data, 10), "{what}: the network changes the run");
     let dir = tempfile::tempdir().unwrap();
-    let ck = dir.path().join("leaky.ckpt");
-    let (resumed, rest) = resumed(&leaky, &mut data, &ck, 4, 6);
-    assert_eq!(&straight[4..], &rest[..]);
-    assert_eq!(all_params(&full), all_params(&resumed));
+    let ck = dir.path().join("net.ckpt");
+    let (resumed, rest) = resumed(c, data, &ck, 4, 6);
+    assert_eq!(&straight[4..], &rest[..], "{what}");
+    assert_eq!(all_params(&full), all_params(&resumed), "{what}");
     let e = Cql::new(&cfg()).unwrap().load_checkpoint(&ck).unwrap_err().to_string();
-    assert!(e.contains("networks differ"), "{e}");
-    let pf = dir.path().join("leaky.policy");
+    assert!(e.contains("networks differ"), "{what}: {e}");
+    let pf = dir.path().join("net.policy");
     full.save_policy(&pf).unwrap();
-    let s = states_of(&data, 16);
-    assert!(Policy::load(&pf).unwrap().act_batch(&s, true).equal(&full.act_deterministic(&s)));
+    let s = states_of(data, 16);
+    assert!(Policy::load(&pf).unwrap().act_batch(&s, true).equal(&full.act_deterministic(&s)), "{what}");
+    straight
 }
 
 /// `policy_average`: the actor trains exactly as without it, the learner acts with the average
