@@ -28,6 +28,19 @@ fn resumed(c: &CqlConfig, data: &mut InMemory, ck: &std::path::Path, first: usiz
     (r, stats)
 }
 
+/// Four 2-D states at which the tests below read the policy.
+fn four_states() -> tch::Tensor {
+    tch::Tensor::from_slice(&[0.1f32, -0.2, 0.5, 0.3, -0.7, 0.9, 0.0, 0.0]).view([4, 2])
+}
+
+/// A bias of −100 on the policy's last hidden linear layer: without a norm, no unit of it is
+/// above zero at any state.
+fn silence_last_layer(l: &Cql) {
+    tch::no_grad(|| {
+        let _ = l.policy.trunk.layers.last().unwrap().b.shallow_clone().fill_(-100.0);
+    });
+}
+
 fn all_params(l: &Cql) -> Vec<Vec<f32>> {
     let mut v = l.policy.named("p");
     v.extend(l.q1.named("q1"));
@@ -143,12 +156,9 @@ fn recycling_dormant_units_keeps_outputs_and_resumes() {
     assert!(Recycle { every: 5, threshold: 1.0 }.validate("x").unwrap_err().to_string().starts_with("x.threshold: 1"));
 
     let l = Cql::new(&cfg()).unwrap();
-    let obs = tch::Tensor::from_slice(&[0.1f32, -0.2, 0.5, 0.3, -0.7, 0.9, 0.0, 0.0]).view([4, 2]);
+    let obs = four_states();
     // Kill the last hidden layer: every state gets the output layers' biases alone.
-    let last = l.policy.trunk.layers.last().unwrap();
-    tch::no_grad(|| {
-        let _ = last.b.shallow_clone().fill_(-100.0);
-    });
+    silence_last_layer(&l);
     let (before, units) = l.policy.dist_and_units(&obs);
     assert_eq!(units, 0.0);
     let bias = l.policy.mean.b.detach().unsqueeze(0).expand([4, 2], false);
@@ -187,14 +197,9 @@ fn layer_normalised_actors_keep_their_units_and_resume() {
     use cog::learn::nets::LayerNormKind::{self, Affine, Plain};
     cog::device::set_torch_threads(1);
     let with = |k: LayerNormKind| CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: Some(k), actor_leaky_relu: false }, ..cfg() };
-    let obs = tch::Tensor::from_slice(&[0.1f32, -0.2, 0.5, 0.3, -0.7, 0.9, 0.0, 0.0]).view([4, 2]);
-    let silence = |l: &Cql| {
-        tch::no_grad(|| {
-            let _ = l.policy.trunk.layers.last().unwrap().b.shallow_clone().fill_(-100.0);
-        })
-    };
+    let obs = four_states();
     let plain = Cql::new(&cfg()).unwrap();
-    silence(&plain);
+    silence_last_layer(&plain);
     assert_eq!(plain.policy.dist_and_units(&obs).1, 0.0, "a bias of −100 silences the paper's layer");
     let names = |l: &Cql| l.policy.named("policy").into_iter().map(|(k, _)| k).filter(|k| k.contains("/ln")).count();
     assert_eq!(names(&plain), 0);
@@ -204,7 +209,7 @@ fn layer_normalised_actors_keep_their_units_and_resume() {
         assert!(Cql::new(&redo).is_err(), "{kind:?}: ReDo with a layer norm is refused");
         let l = Cql::new(&c).unwrap();
         assert_eq!(names(&l), ln_params, "{kind:?}");
-        silence(&l);
+        silence_last_layer(&l);
         let units = l.policy.dist_and_units(&obs).1;
         assert!((4.0..=28.0).contains(&units), "{kind:?}: the normalised layer keeps a share of its 32 units ({units} per state)");
         if kind == Affine {
@@ -226,14 +231,12 @@ fn layer_normalised_actors_keep_their_units_and_resume() {
 fn leaky_actors_still_train_a_silenced_layer_and_resume() {
     cog::device::set_torch_threads(1);
     let leaky = CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None, actor_leaky_relu: true }, ..cfg() };
-    let obs = tch::Tensor::from_slice(&[0.1f32, -0.2, 0.5, 0.3, -0.7, 0.9, 0.0, 0.0]).view([4, 2]);
+    let obs = four_states();
     let last_layer = |l: &Cql| Vec::<f32>::try_from(&l.policy.trunk.layers.last().unwrap().w.detach().contiguous().view([-1])).unwrap();
     let mut data = union(7);
     for (c, is_leaky) in [(cfg(), false), (leaky.clone(), true)] {
         let mut l = Cql::new(&c).unwrap();
-        tch::no_grad(|| {
-            let _ = l.policy.trunk.layers.last().unwrap().b.shallow_clone().fill_(-100.0);
-        });
+        silence_last_layer(&l);
         let (d, units) = l.policy.dist_and_units(&obs);
         assert_eq!(units, 0.0, "leaky {is_leaky}: no unit is above zero");
         let reads_state = !d.mean.get(0).allclose(&d.mean.get(1), 1e-6, 1e-7, false);
