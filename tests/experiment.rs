@@ -703,7 +703,7 @@ fn state_inputs_are_standardised_by_the_training_data_and_the_policy_file_keeps_
     let a = Vec::<f32>::try_from(p.act_batch(&obs, true).view([-1])).unwrap();
     let b = Vec::<f32>::try_from(bc.act_deterministic(&obs).view([-1])).unwrap();
     assert_eq!(a, b);
-    let raw = NetConfig::State { obs_dim: 3, hidden: vec![16], norm: None, actor_layer_norm: None, actor_leaky_relu: false };
+    let raw = NetConfig::mlp(3, vec![16]);
     let bc_raw = Bc::new(&BcConfig { net: raw, act_dim: 8, ..Default::default() }).unwrap();
     let c = Vec::<f32>::try_from(bc_raw.act_deterministic(&obs).view([-1])).unwrap();
     assert_ne!(a, c, "same seed, same weights: only the standardisation differs");

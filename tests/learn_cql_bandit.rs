@@ -30,7 +30,7 @@ fn q_at(l: &cog::learn::actor_critic::ActorCritic, a: f32) -> f64 {
 #[test]
 fn cql_term_lowers_out_of_data_actions() {
     cog::device::set_torch_threads(1);
-    let net = NetConfig::State { obs_dim: 1, hidden: vec![64, 64], norm: None, actor_layer_norm: None, actor_leaky_relu: false };
+    let net = NetConfig::mlp(1, vec![64, 64]);
     let mut d = data(3, 2000, true);
     let mut cql = Cql::new(&CqlConfig { net: net.clone(), act_dim: 1, seed: 5, bc_warmstart_steps: 0, ..Default::default() }).unwrap();
     let mut sac = Sac::new(&SacConfig { net, act_dim: 1, seed: 5, ..Default::default() }).unwrap();
@@ -53,7 +53,7 @@ fn cql_term_lowers_out_of_data_actions() {
 #[test]
 fn bounded_targets_clamp_the_backup() {
     cog::device::set_torch_threads(1);
-    let net = NetConfig::State { obs_dim: 1, hidden: vec![32, 32], norm: None, actor_layer_norm: None, actor_leaky_relu: false };
+    let net = NetConfig::mlp(1, vec![32, 32]);
     let mut d = data(4, 1000, false);
     let cfg = |bounds| CqlConfig { net: net.clone(), act_dim: 1, seed: 2, discount: 0.5, tau: 0.05, cql_alpha: 0.0, bc_warmstart_steps: 0, target_bounds: bounds, ..Default::default() };
     let mut bounded = Cql::new(&cfg(Some((0.0, 1.0)))).unwrap();
@@ -88,7 +88,7 @@ fn advantage_weighted_actor_takes_the_mode_its_critic_ranks_first() {
         both.push_state(&[0.0], &[a.clamp(-0.95, 0.95)], r, &[0.0], true).unwrap();
         dense.push_state(&[0.0], &[bad.sample(&mut rng).clamp(-0.95, 0.95)], 0.0, &[0.0], true).unwrap();
     }
-    let net = NetConfig::State { obs_dim: 1, hidden: vec![64, 64], norm: None, actor_layer_norm: None, actor_leaky_relu: false };
+    let net = NetConfig::mlp(1, vec![64, 64]);
     let warm = 300;
     let cfg = |abc| CqlConfig { net: net.clone(), act_dim: 1, seed: 3, bc_warmstart_steps: warm, q_lr: 1e-3, policy_lr: 1e-3, cql_alpha: 0.2, advantage_bc: abc, ..Default::default() };
     let mut plain = Cql::new(&cfg(None)).unwrap();

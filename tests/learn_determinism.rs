@@ -7,7 +7,7 @@ use learn_support::*;
 
 fn cfg() -> CqlConfig {
     // bc_warmstart_steps 5 so the 12-step runs cross from the BC phase into the Q phase.
-    CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None, actor_leaky_relu: false }, act_dim: 2, seed: 11, batch_size: 64, bc_warmstart_steps: 5, ..Default::default() }
+    CqlConfig { net: NetConfig::mlp(2, vec![32, 32]), act_dim: 2, seed: 11, batch_size: 64, bc_warmstart_steps: 5, ..Default::default() }
 }
 
 fn run(l: &mut Cql, data: &mut InMemory, n: usize) -> Vec<TrainStats> {
@@ -83,7 +83,7 @@ fn checkpoint_resume_is_bitwise_identical() {
     let e = other.load_checkpoint(&ck).unwrap_err().to_string();
     assert!(e.contains("observation statistics") && e.contains("cql.ckpt"), "{e}");
     // Other layers: the general error.
-    let mut wider = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![64, 64], norm: None, actor_layer_norm: None, actor_leaky_relu: false }, ..cfg() }).unwrap();
+    let mut wider = Cql::new(&CqlConfig { net: NetConfig::mlp(2, vec![64, 64]), ..cfg() }).unwrap();
     let e = wider.load_checkpoint(&ck).unwrap_err().to_string();
     assert!(e.contains("networks differ"), "{e}");
 }
@@ -329,7 +329,7 @@ fn bc_checkpoint_resume_is_identical() {
     cog::device::set_torch_threads(1);
     let dir = tempfile::tempdir().unwrap();
     let ck = dir.path().join("bc.ckpt");
-    let c = BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None, actor_leaky_relu: false }, act_dim: 2, batch_size: 64, entropy_weight: 0.1, ..Default::default() };
+    let c = BcConfig { net: NetConfig::mlp(2, vec![32, 32]), act_dim: 2, batch_size: 64, entropy_weight: 0.1, ..Default::default() };
     let mut d = union(3);
     let mut full = Bc::new(&c).unwrap();
     let straight: Vec<_> = (0..8).map(|_| full.train_step(&mut d).unwrap()).collect();
@@ -350,7 +350,7 @@ fn policy_file_loads_alone_and_bc_init() {
     let dir = tempfile::tempdir().unwrap();
     let pf = dir.path().join("bc.policy");
     let mut d = union(4);
-    let mut bc = Bc::new(&BcConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None, actor_leaky_relu: false }, act_dim: 2, batch_size: 64, ..Default::default() }).unwrap();
+    let mut bc = Bc::new(&BcConfig { net: NetConfig::mlp(2, vec![32, 32]), act_dim: 2, batch_size: 64, ..Default::default() }).unwrap();
     for _ in 0..20 {
         bc.train_step(&mut d).unwrap();
     }

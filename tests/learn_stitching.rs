@@ -10,7 +10,7 @@ use std::time::Instant;
 const STEPS: usize = 3000;
 
 fn net() -> NetConfig {
-    NetConfig::State { obs_dim: 2, hidden: vec![64, 64], norm: None, actor_layer_norm: None, actor_leaky_relu: false }
+    NetConfig::mlp(2, vec![64, 64])
 }
 
 fn cql_cfg(seed: u64) -> CqlConfig {

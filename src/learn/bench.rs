@@ -125,7 +125,7 @@ pub fn learner(pixels: bool, threads: usize, steps: usize) -> Result<Vec<(&'stat
         // The same step with 8-unit layers: its GEMMs cost next to nothing, so what is left is
         // the step's fixed cost (libtorch's per-operation dispatch and autograd, the small
         // tensors of the policy and losses, sampling), to set beside the GEMM floor.
-        let tiny = NetConfig::State { obs_dim: BENCH_STATE_DIM, hidden: vec![8, 8, 8], norm: None, actor_layer_norm: None, actor_leaky_relu: false };
+        let tiny = NetConfig::mlp(BENCH_STATE_DIM, vec![8, 8, 8]);
         let mut cql = Cql::new(&CqlConfig { net: tiny, bc_warmstart_steps: 0, ..Default::default() })?;
         out.push(("CQL, 8-unit layers (fixed cost)", time_ms(steps.max(50), || cql.train_step(&mut data).map(|_| ()))?));
     }

@@ -132,7 +132,12 @@ impl NetConfig {
         NetConfig::Pixels { augment: true, crop_pad: 4 }
     }
     pub fn state(obs_dim: i64) -> Self {
-        NetConfig::State { obs_dim, hidden: mlp_default(), norm: None, actor_layer_norm: None, actor_leaky_relu: false }
+        Self::mlp(obs_dim, mlp_default())
+    }
+    /// State MLPs of the given hidden widths: raw inputs, the paper's policy layers (no layer
+    /// norm, ReLU).
+    pub fn mlp(obs_dim: i64, hidden: Vec<i64>) -> Self {
+        NetConfig::State { obs_dim, hidden, norm: None, actor_layer_norm: None, actor_leaky_relu: false }
     }
     /// The same networks without the input standardisation's statistics: what two configs
     /// whose data differ, and nothing else, have in common.
