@@ -1095,8 +1095,9 @@ fn skill_profile(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset) -> R
 }
 
 /// Per hidden layer of the actor and of Q₁ (at the data's actions), how many units are active
-/// (ReLU output > 0) at one state at least of the datasets — a unit active nowhere gets no
-/// gradient and is lost for good — and how many are active per state on average.
+/// (output > 0; with `actor_leaky_relu`, pre-activation > 0) at one state at least of the
+/// datasets — with a plain ReLU a unit active nowhere gets no gradient and is lost for good; a
+/// leaky one still passes 1 % of it — and how many are active per state on average.
 fn alive_units(l: &crate::learn::actor_critic::ActorCritic, sets: &[&Dataset]) -> String {
     // Per network: per layer (units active somewhere, sum over rows of active units).
     let mut acc: [Vec<(Tensor, f64)>; 2] = [Vec::new(), Vec::new()];

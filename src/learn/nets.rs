@@ -667,8 +667,9 @@ impl PolicyNet {
     }
 
     /// The Gaussian at `obs` and the mean number of the last hidden layer's units that are
-    /// active (ReLU output > 0) per state: the width the actor actually uses there (a state
-    /// where none is gets the output layers' biases, whatever the state). For the training
+    /// active (output > 0; with a leaky ReLU, pre-activation > 0) per state: the width the actor
+    /// actually uses there (with a plain ReLU a state where none is gets the output layers'
+    /// biases, whatever the state). For the training
     /// steps; `dist` (acting, evaluation) does not count.
     pub fn dist_and_units(&self, obs: &Tensor) -> (Gaussian, f64) {
         let h = self.trunk.forward(obs);
