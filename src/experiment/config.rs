@@ -241,6 +241,13 @@ pub struct LearnerConfig {
     /// hash when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub actor_leaky_relu: Option<bool>,
+    /// `true`: every network's input gets the end-effector's position minus each object's
+    /// after the observation (state observations; every method), standardised with it. Absent
+    /// or `false`: the observation alone, as the paper's networks read their image. Not in the
+    /// paper: see `NetConfig::State::relative` in `src/learn/nets.rs`. Left out of the settings
+    /// hash when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relative_inputs: Option<bool>,
     /// `[learner.advantage_bc]`: add advantage-weighted behaviour cloning to the CQL learners'
     /// actor loss (COG, no prior data, BC-init; not SAC). Not in the paper: see `AdvantageBc` in
     /// `src/learn/actor_critic.rs`. Absent: the paper's actor loss. Left out of the settings hash
@@ -290,6 +297,7 @@ impl LearnerConfig {
             augment,
             actor_layer_norm,
             actor_leaky_relu,
+            relative_inputs,
             advantage_bc,
             policy_lr_decay,
             recycle_dormant,
@@ -306,6 +314,7 @@ impl LearnerConfig {
             augment,
             actor_layer_norm,
             actor_leaky_relu,
+            relative_inputs,
             // CQL and SAC; BC ignores rewards.
             discount: discount.filter(|_| rl),
             tau: tau.filter(|_| rl),
@@ -638,6 +647,9 @@ impl Loaded {
                 bail!("learner.actor_layer_norm: recycling dormant units keeps the outputs only without layer norm; remove one of actor_layer_norm and [learner.recycle_dormant]");
             }
         }
+        if c.learner.relative_inputs == Some(true) && matches!(c.obs, ObsMode::Pixels) {
+            bail!("learner.relative_inputs: only state observations have positions to subtract; remove it for obs = \"pixels\"");
+        }
         if c.learner.actor_leaky_relu == Some(true) && matches!(c.obs, ObsMode::Pixels) {
             bail!("learner.actor_leaky_relu: only the state MLPs have it; remove it for obs = \"pixels\"");
         }
@@ -783,6 +795,7 @@ mod tests {
         assert_eq!(same(&load("hidden = [64, 64]", "")), vec![]);
         assert_eq!(same(&load("actor_layer_norm = \"plain\"", "")), vec![]);
         assert_eq!(same(&load("actor_leaky_relu = true", "")), vec![]);
+        assert_eq!(same(&load("relative_inputs = true", "")), vec![]);
         assert_eq!(methods(same(&load("", "bc_init_steps = 700"))), methods(vec![Cog, NoPrior, BcAll, BcOracle, Sac]));
         // The quickstart sets CQL's keys and the warm start, so only the CQL methods but
         // BC-init read all of it; a config with no learner keys gives every method its hash.

@@ -191,33 +191,62 @@ impl Learner {
     }
 }
 
-fn net_config(loaded: &Loaded, obs_dim: usize, stats: &Option<ObsNorm>) -> NetConfig {
+/// What a method's state networks read besides the observation: its standardisation's
+/// statistics (over the observation and the differences after it) and the differences.
+struct StateInputs {
+    stats: Option<ObsNorm>,
+    relative: Vec<[usize; 2]>,
+}
+
+/// With `[learner] relative_inputs`, the end-effector's position minus each object's, one pair of
+/// observation dimensions per coordinate: every `P_x`, `P_y`, `P_z` of the layout but `ee_…`.
+fn relative_pairs(loaded: &Loaded, layout: &[String]) -> Vec<[usize; 2]> {
+    if loaded.config.learner.relative_inputs != Some(true) {
+        return Vec::new();
+    }
+    let at = |n: &str| layout.iter().position(|l| l == n);
+    let mut pairs = Vec::new();
+    for name in layout {
+        let Some(p) = name.strip_suffix("_x").filter(|&p| p != "ee") else { continue };
+        if let (Some(ox), Some(oy), Some(oz), Some(ex), Some(ey), Some(ez)) =
+            (at(name), at(&format!("{p}_y")), at(&format!("{p}_z")), at("ee_x"), at("ee_y"), at("ee_z"))
+        {
+            pairs.extend([[ex, ox], [ey, oy], [ez, oz]]);
+        }
+    }
+    pairs
+}
+
+fn net_config(loaded: &Loaded, obs_dim: usize, inputs: &StateInputs) -> NetConfig {
     let l = &loaded.config.learner;
     match loaded.config.obs {
         ObsMode::Pixels => NetConfig::Pixels { augment: l.augment.unwrap_or(true), crop_pad: 4 },
         ObsMode::State => NetConfig::State {
             obs_dim: obs_dim as i64,
             hidden: l.hidden.clone().unwrap_or_else(crate::learn::nets::mlp_default),
-            norm: if l.normalize_obs.unwrap_or(true) { stats.clone() } else { None },
+            norm: if l.normalize_obs.unwrap_or(true) { inputs.stats.clone() } else { None },
             actor_layer_norm: l.actor_layer_norm,
             actor_leaky_relu: l.actor_leaky_relu.unwrap_or(false),
+            relative: inputs.relative.clone(),
         },
     }
 }
 
 /// Observation statistics of every state observation in the datasets a method trains on (the
 /// task data alone for "no prior data"), the same for all its phases (BC-init hands its policy on).
-fn obs_stats(method: Method, prior: &Dataset, task: &Dataset) -> Option<ObsNorm> {
+fn obs_stats(loaded: &Loaded, method: Method, prior: &Dataset, task: &Dataset) -> StateInputs {
     if task.meta.pixels() {
-        return None;
+        return StateInputs { stats: None, relative: Vec::new() };
     }
+    let relative = relative_pairs(loaded, &task.meta.observation_layout);
     let d = task.meta.state_dim();
     let sets: Vec<&Dataset> = if method == Method::NoPrior { vec![task] } else { vec![prior, task] };
-    Some(ObsNorm::from_rows(d, sets.into_iter().flat_map(|ds| ds.states.chunks_exact(d))))
+    let stats = ObsNorm::from_rows_with(d, &relative, sets.into_iter().flat_map(|ds| ds.states.chunks_exact(d)));
+    StateInputs { stats: Some(stats), relative }
 }
 
 /// Builds the learner of one phase of a method.
-fn make_learner(loaded: &Loaded, method: Method, phase: usize, seed: u64, obs_dim: usize, stats: &Option<ObsNorm>) -> Result<Learner> {
+fn make_learner(loaded: &Loaded, method: Method, phase: usize, seed: u64, obs_dim: usize, stats: &StateInputs) -> Result<Learner> {
     let l = &loaded.config.learner;
     let net = net_config(loaded, obs_dim, stats);
     let device = loaded.config.device;
@@ -524,7 +553,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     std::fs::create_dir_all(&cell.dir)?;
     let progress_path = cell.dir.join("progress.json");
     let obs_dim = sh.task.meta.state_dim();
-    let stats = obs_stats(cell.method, sh.prior, sh.task);
+    let stats = obs_stats(loaded, cell.method, sh.prior, sh.task);
     let (mut buf_a, mut buf_b) = buffers::for_method(cell.method, sh.prior, sh.task, loaded.spans(), loaded.reward_map())?;
     let phases: Vec<u64> = if cell.method == Method::BcInit {
         vec![loaded.bc_init_steps(), cfg.training.gradient_steps]
@@ -943,8 +972,9 @@ pub fn q_profile(loaded: &Loaded, method: Method, seed: u64, skill: Option<&str>
         },
         None => None,
     };
-    let stats = obs_stats(method, &prior, &task);
-    let Learner::Ac(mut l) = make_learner(&loaded.for_method(method)?, method, phase, seed, task.meta.state_dim(), &stats)? else {
+    let view = loaded.for_method(method)?;
+    let stats = obs_stats(&view, method, &prior, &task);
+    let Learner::Ac(mut l) = make_learner(&view, method, phase, seed, task.meta.state_dim(), &stats)? else {
         bail!("{}: phase {phase} is not an RL phase", cell.name());
     };
     l.load_checkpoint(&ck)?;
@@ -1283,6 +1313,21 @@ fn grasp_decisions(l: &crate::learn::actor_critic::ActorCritic, ds: &Dataset, na
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `relative_inputs`: the end-effector minus every object of the layout, coordinate by
+    /// coordinate (the drawer's target, bottle and two distractors); nothing without the key.
+    #[test]
+    fn relative_pairs_are_the_end_effector_minus_each_object() {
+        let with = |line: &str| {
+            let text = super::super::config::QUICKSTART.replacen("[learner]\n", &format!("[learner]\n{line}\n"), 1);
+            Loaded::from_text(&text, Path::new("q.toml")).unwrap()
+        };
+        let names = ["ee_x", "ee_y", "ee_z", "ee_qw", "finger_opening", "target_x", "target_y", "target_z", "obstruction_x", "obstruction_y", "obstruction_z"];
+        let layout: Vec<String> = names.iter().map(|s| s.to_string()).collect();
+        assert_eq!(relative_pairs(&with("relative_inputs = true"), &layout), vec![[0, 5], [1, 6], [2, 7], [0, 8], [1, 9], [2, 10]]);
+        assert!(relative_pairs(&with(""), &layout).is_empty());
+        assert!(relative_pairs(&with("relative_inputs = false"), &layout).is_empty());
+    }
 
     /// The prior's file name follows what is in it: `hold = "neutral"` is another dataset,
     /// `hold = "still"` the same bytes as no `hold`, so the same file.

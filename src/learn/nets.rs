@@ -59,6 +59,13 @@ pub enum NetConfig {
         /// Q-functions are unchanged.
         #[serde(default, skip_serializing_if = "is_false")]
         actor_leaky_relu: bool,
+        /// Differences `obs[a] − obs[b]` of the observation's dimensions, appended to every
+        /// network's input after the observation (and standardised with it by `norm`, whose
+        /// statistics then cover them too): with the end-effector's and each object's position,
+        /// where the gripper is relative to the object, which the task's grasp and push depend
+        /// on within millimetres. Not in the paper, whose networks read images; empty there.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        relative: Vec<[usize; 2]>,
     },
 }
 
@@ -97,14 +104,23 @@ impl ObsNorm {
 
     /// Mean and std (floored) over the rows of a row-major `[rows, dim]` slice.
     pub fn from_rows<'a>(dim: usize, rows: impl Iterator<Item = &'a [f32]>) -> ObsNorm {
-        let (mut n, mut s, mut ss) = (0f64, vec![0f64; dim], vec![0f64; dim]);
+        Self::from_rows_with(dim, &[], rows)
+    }
+
+    /// The same over each row followed by its differences `row[a] − row[b]`, one per pair of
+    /// `relative` (`NetConfig::State::relative`): `dim + relative.len()` statistics.
+    pub fn from_rows_with<'a>(dim: usize, relative: &[[usize; 2]], rows: impl Iterator<Item = &'a [f32]>) -> ObsNorm {
+        let dim_all = dim + relative.len();
+        let (mut n, mut s, mut ss) = (0f64, vec![0f64; dim_all], vec![0f64; dim_all]);
         for r in rows {
             n += 1.0;
-            for (k, &x) in r.iter().enumerate() {
+            let diffs = relative.iter().map(|&[a, b]| r[a] - r[b]);
+            for (k, x) in r.iter().copied().chain(diffs).enumerate() {
                 s[k] += x as f64;
                 ss[k] += (x as f64) * (x as f64);
             }
         }
+        let dim = dim_all;
         let n = n.max(1.0);
         let mean: Vec<f32> = s.iter().map(|&v| (v / n) as f32).collect();
         let std = (0..dim).map(|k| ((ss[k] / n - (s[k] / n).powi(2)).max(0.0).sqrt() as f32).max(Self::STD_FLOOR)).collect();
@@ -137,7 +153,7 @@ impl NetConfig {
     /// State MLPs of the given hidden widths: raw inputs, the paper's policy layers (no layer
     /// norm, ReLU).
     pub fn mlp(obs_dim: i64, hidden: Vec<i64>) -> Self {
-        NetConfig::State { obs_dim, hidden, norm: None, actor_layer_norm: None, actor_leaky_relu: false }
+        NetConfig::State { obs_dim, hidden, norm: None, actor_layer_norm: None, actor_leaky_relu: false, relative: Vec::new() }
     }
     /// The same networks without the input standardisation's statistics: what two configs
     /// whose data differ, and nothing else, have in common.
@@ -160,10 +176,16 @@ impl NetConfig {
         }
     }
     /// (mean, 1/std) tensors of the input standardisation, if any.
-    fn norm_tensors(&self, dev: Device) -> Option<(Tensor, Tensor)> {
+    fn inputs(&self, dev: Device) -> Inputs {
         match self {
-            NetConfig::State { norm: Some(n), .. } => Some(n.tensors(dev)),
-            _ => None,
+            NetConfig::State { norm, relative, .. } => Inputs {
+                norm: norm.as_ref().map(|n| n.tensors(dev)),
+                relative: (!relative.is_empty()).then(|| {
+                    let idx = |k: usize| Tensor::from_slice(&relative.iter().map(|p| p[k] as i64).collect::<Vec<_>>()).to_device(dev);
+                    (idx(0), idx(1))
+                }),
+            },
+            NetConfig::Pixels { .. } => Inputs { norm: None, relative: None },
         }
     }
     fn hidden(&self) -> Vec<i64> {
@@ -351,12 +373,36 @@ pub fn crop_cpu(obs: &Tensor, pad: i64, oy: &[i64], ox: &[i64]) -> Tensor {
 
 /// Observation features: the encoder output for images, the raw vector for states. Images may be
 /// given as stored (uint8 [B, 48, 48, 3]) or already through [`prepare_obs`] (float, NCHW logical).
-fn features(enc: &Option<ConvEncoder>, norm: &Option<(Tensor, Tensor)>, obs: &Tensor) -> Tensor {
-    match (enc, norm) {
-        (Some(e), _) if obs.kind() == Kind::Uint8 => e.forward(&to_nchw_float(obs)),
-        (Some(e), _) => e.forward(obs),
-        (None, Some((mean, inv_std))) => (obs - mean) * inv_std,
-        (None, None) => obs.shallow_clone(),
+/// What a state network reads of an observation: the observation and, with
+/// `NetConfig::State::relative`, its differences `obs[a] − obs[b]` after it, standardised by
+/// `norm` (mean, 1/std; constants).
+struct Inputs {
+    norm: Option<(Tensor, Tensor)>,
+    /// The pairs' first and second indices.
+    relative: Option<(Tensor, Tensor)>,
+}
+
+impl Inputs {
+    fn copy(&self) -> Inputs {
+        let pair = |(a, b): &(Tensor, Tensor)| (a.shallow_clone(), b.shallow_clone());
+        Inputs { norm: self.norm.as_ref().map(pair), relative: self.relative.as_ref().map(pair) }
+    }
+}
+
+fn features(enc: &Option<ConvEncoder>, inputs: &Inputs, obs: &Tensor) -> Tensor {
+    if let Some(e) = enc {
+        return if obs.kind() == Kind::Uint8 { e.forward(&to_nchw_float(obs)) } else { e.forward(obs) };
+    }
+    let x = match &inputs.relative {
+        Some((a, b)) => {
+            let last = obs.dim() as i64 - 1;
+            Tensor::cat(&[obs.shallow_clone(), obs.index_select(last, a) - obs.index_select(last, b)], last)
+        }
+        None => obs.shallow_clone(),
+    };
+    match &inputs.norm {
+        Some((mean, inv_std)) => (x - mean) * inv_std,
+        None => x,
     }
 }
 
@@ -373,15 +419,15 @@ pub fn prepare_obs(obs: &Tensor) -> Tensor {
 fn feature_dim(cfg: &NetConfig) -> i64 {
     match cfg {
         NetConfig::Pixels { .. } => CONV_FEATURES,
-        NetConfig::State { obs_dim, .. } => *obs_dim,
+        NetConfig::State { obs_dim, relative, .. } => *obs_dim + relative.len() as i64,
     }
 }
 
 /// Q(s, a): features → [W_o·h + W_a·a + b] → ReLU → hidden layers → scalar.
 pub struct QNet {
     pub enc: Option<ConvEncoder>,
-    /// Input standardisation (mean, 1/std), constants.
-    norm: Option<(Tensor, Tensor)>,
+    /// What it reads of the observation (standardisation, differences).
+    inputs: Inputs,
     /// First FC layer split: observation part [H1, F], action part [H1, A], bias [H1].
     pub w_obs: Tensor,
     pub w_act: Tensor,
@@ -404,12 +450,12 @@ impl QNet {
             layers.push(hidden_layer(rng, &init, hidden[i - 1], hidden[i], dev));
         }
         let out = Linear::new(rng, *hidden.last().unwrap(), 1, init.last_w, None, dev);
-        QNet { enc, norm: cfg.norm_tensors(dev), w_obs: leaf(w_obs), w_act: leaf(w_act), b0: first.b, layers, out }
+        QNet { enc, inputs: cfg.inputs(dev), w_obs: leaf(w_obs), w_act: leaf(w_act), b0: first.b, layers, out }
     }
 
     /// Observation features h(s) ([B, F]).
     pub fn features(&self, obs: &Tensor) -> Tensor {
-        features(&self.enc, &self.norm, obs)
+        features(&self.enc, &self.inputs, obs)
     }
 
     /// The state part of the first layer, `W_o·h(s) + b` ([B, H1]), computed once per state.
@@ -465,7 +511,7 @@ impl QNet {
     pub fn target_copy(&self) -> Self {
         QNet {
             enc: self.enc.as_ref().map(ConvEncoder::detached_copy),
-            norm: self.norm.as_ref().map(|(m, s)| (m.shallow_clone(), s.shallow_clone())),
+            inputs: self.inputs.copy(),
             w_obs: detached_copy(&self.w_obs),
             w_act: detached_copy(&self.w_act),
             b0: detached_copy(&self.b0),
@@ -479,7 +525,7 @@ impl QNet {
 /// own). Draws the encoder, then the hidden layers, from `rng`.
 pub struct Trunk {
     pub enc: Option<ConvEncoder>,
-    norm: Option<(Tensor, Tensor)>,
+    inputs: Inputs,
     pub layers: Vec<Linear>,
     layer_norm: Option<LayerNormKind>,
     /// Per hidden layer, the affine layer norm's gain and bias (empty otherwise).
@@ -503,7 +549,7 @@ impl Trunk {
         } else {
             Vec::new()
         };
-        Trunk { enc, norm: cfg.norm_tensors(dev), layers, layer_norm, layer_norms, leaky }
+        Trunk { enc, inputs: cfg.inputs(dev), layers, layer_norm, layer_norms, leaky }
     }
 
     /// Hidden layer `i` on its input: ReLU(Linear(x)), or ReLU(LayerNorm(Linear(x))); leaky
@@ -532,7 +578,7 @@ impl Trunk {
     }
 
     fn forward(&self, obs: &Tensor) -> Tensor {
-        let mut h = features(&self.enc, &self.norm, obs);
+        let mut h = features(&self.enc, &self.inputs, obs);
         for i in 0..self.layers.len() {
             h = self.hidden(i, &h);
         }
@@ -542,7 +588,7 @@ impl Trunk {
     /// Each hidden layer's output (after its ReLU), first layer first: what a diagnosis of
     /// inactive units reads.
     pub fn activations(&self, obs: &Tensor) -> Vec<Tensor> {
-        let mut h = features(&self.enc, &self.norm, obs);
+        let mut h = features(&self.enc, &self.inputs, obs);
         let mut out = Vec::with_capacity(self.layers.len());
         for i in 0..self.layers.len() {
             h = self.hidden(i, &h);
@@ -555,7 +601,7 @@ impl Trunk {
     fn detached_copy(&self) -> Self {
         Trunk {
             enc: self.enc.as_ref().map(ConvEncoder::detached_copy),
-            norm: self.norm.as_ref().map(|(m, s)| (m.shallow_clone(), s.shallow_clone())),
+            inputs: self.inputs.copy(),
             layers: self.layers.iter().map(Linear::detached_copy).collect(),
             layer_norm: self.layer_norm,
             layer_norms: self.layer_norms.iter().map(|(g, b)| (detached_copy(g), detached_copy(b))).collect(),
