@@ -3,7 +3,10 @@
 (`runs/NAME/data/task-*.npz`): at the first step whose gripper command closes (a6 below -0.5) the
 end-effector's offset from the target's centre (x, y, z, m) and the finger opening, then for the
 successful and the failed episodes apart the mean, std and 10/50/90th percentiles of each offset
-and how many closed more than 2 cm above the centre or more than 1 cm off it in y. Reads the
+and how many closed more than 2 cm above the centre or more than 1 cm off it in y; then the
+offset in y at the first step within 5 cm above the target's centre and how many steps after
+the close the script first commands a lift (a2 above 0.5), as `scripts/policy_grasps.py` gives
+them for a learned policy's rollouts. Reads the
 `.npz` with the standard library only (the dataset's float32 arrays, little-endian).
 
     python3 scripts/task_grasps.py runs/drawer_state/data/task-*.npz
@@ -62,16 +65,19 @@ def main(path):
             never += 1
             continue
         o = obs[obs_index[t] * width:(obs_index[t] + 1) * width]
-        rows[ok].append([o[col["ee_" + a]] - o[col["target_" + a]] for a in "xyz"] + [o[col["finger_opening"]]])
+        off = lambda u, a: obs[obs_index[u] * width + col["ee_" + a]] - obs[obs_index[u] * width + col["target_" + a]]
+        dy5 = next((off(u, "y") for u in range(s, s + l) if off(u, "z") < 0.05), off(t, "y"))
+        lift = next((u - t for u in range(t, s + l) if act[u * adim + 2] > 0.5), s + l - t)
+        rows[ok].append([o[col["ee_" + a]] - o[col["target_" + a]] for a in "xyz"] + [o[col["finger_opening"]], dy5, lift])
     print(f"{path}: {len(starts)} episodes, {sum(success)} successful; {never} never close")
     for ok, name in ((1, "successful"), (0, "failed")):
         r = rows[ok]
         if not r:
             continue
         print(f"{name}: {len(r)} episodes; at the close, offset from the target's centre (m) and finger opening:")
-        for k, lab in enumerate(["dx", "dy", "dz", "opening"]):
+        for k, lab in enumerate(["dx", "dy", "dz", "opening", "dy at 5 cm above", "steps to the lift"]):
             xs = [x[k] for x in r]
-            print(f"  {lab:8} mean {st.mean(xs):+.4f} std {st.pstdev(xs):.4f}  p10/50/90 {pct(xs, 0.1):+.3f} {pct(xs, 0.5):+.3f} {pct(xs, 0.9):+.3f}")
+            print(f"  {lab:17} mean {st.mean(xs):+.4f} std {st.pstdev(xs):.4f}  p10/50/90 {pct(xs, 0.1):+.3f} {pct(xs, 0.5):+.3f} {pct(xs, 0.9):+.3f}")
         high = sum(x[2] > 0.02 for x in r) / len(r)
         side = sum(abs(x[1]) > 0.01 for x in r) / len(r)
         print(f"  closed more than 2 cm above the centre: {high:.2f}; more than 1 cm off in y: {side:.2f}")

@@ -371,8 +371,6 @@ pub fn crop_cpu(obs: &Tensor, pad: i64, oy: &[i64], ox: &[i64]) -> Tensor {
     Tensor::from_slice(&out).view([b as i64, h as i64, w as i64, c as i64])
 }
 
-/// Observation features: the encoder output for images, the raw vector for states. Images may be
-/// given as stored (uint8 [B, 48, 48, 3]) or already through [`prepare_obs`] (float, NCHW logical).
 /// What a state network reads of an observation: the observation and, with
 /// `NetConfig::State::relative`, its differences `obs[a] − obs[b]` after it, standardised by
 /// `norm` (mean, 1/std; constants).
@@ -389,6 +387,9 @@ impl Inputs {
     }
 }
 
+/// Observation features: the encoder output for images; for states the observation (with its
+/// differences, if any), standardised if `inputs` says so. Images may be given as stored (uint8
+/// [B, 48, 48, 3]) or already through [`prepare_obs`] (float, NCHW logical).
 fn features(enc: &Option<ConvEncoder>, inputs: &Inputs, obs: &Tensor) -> Tensor {
     if let Some(e) = enc {
         return if obs.kind() == Kind::Uint8 { e.forward(&to_nchw_float(obs)) } else { e.forward(obs) };
