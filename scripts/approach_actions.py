@@ -9,25 +9,19 @@ compared with (`scripts/policy_grasps.py`). Standard library only.
 
     python3 scripts/approach_actions.py runs/NAME/data/task-*.npz
 """
-import json
 import statistics as st
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from task_grasps import load, pct  # noqa: E402
+from task_grasps import pct, transitions  # noqa: E402
 
 BINS = [(-0.03, -0.015), (-0.015, -0.005), (-0.005, 0.005), (0.005, 0.015), (0.015, 0.03)]
 BANDS = [("approach, 5-9 cm above", 0.05, 0.09), ("descent, 1-5 cm above", 0.01, 0.05)]
 
 
 def main(path):
-    d = load(path)
-    meta = json.loads(bytes(d["metadata"][1]).decode())
-    layout = meta["observation_layout"]
-    (_, width), obs = d["observations"]
-    (_, adim), act = d["actions"]
-    obs_index = d["obs_index"][1]
+    _, layout, width, obs, adim, act, obs_index = transitions(path)
     col = {k: layout.index(k) for k in ("ee_x", "ee_y", "ee_z", "target_x", "target_y", "target_z", "gripper_open")}
     cells = {(b, k): [] for b in range(len(BANDS)) for k in range(len(BINS))}
     for t, i in enumerate(obs_index):

@@ -48,13 +48,18 @@ def pct(xs, q):
     return xs[min(len(xs) - 1, int(q * len(xs)))]
 
 
-def main(path):
+def transitions(path):
+    """The arrays of a dataset as flat lists: (arrays by name, observation layout, observation
+    width, observations, action width, actions, each transition's observation row)."""
     d = load(path)
-    meta = json.loads(bytes(d["metadata"][1]).decode())
-    layout = meta["observation_layout"]
-    (n_obs, width), obs = d["observations"]
+    layout = json.loads(bytes(d["metadata"][1]).decode())["observation_layout"]
+    (_, width), obs = d["observations"]
     (_, adim), act = d["actions"]
-    obs_index = d["obs_index"][1]
+    return d, layout, width, obs, adim, act, d["obs_index"][1]
+
+
+def main(path):
+    d, layout, width, obs, adim, act, obs_index = transitions(path)
     starts, lengths, success = d["episode_starts"][1], d["episode_lengths"][1], d["episode_success"][1]
     col = {k: layout.index(k) for k in ("ee_x", "ee_y", "ee_z", "finger_opening", "target_x", "target_y", "target_z")}
     rows = {1: [], 0: []}
