@@ -18,10 +18,8 @@ import statistics as st
 import sys
 from pathlib import Path
 
-
-def pct(xs, q):
-    xs = sorted(xs)
-    return xs[min(len(xs) - 1, int(q * len(xs)))]
+sys.path.insert(0, str(Path(__file__).parent))
+from task_grasps import pct  # noqa: E402
 
 
 def main(dirs):

@@ -120,10 +120,9 @@ impl ObsNorm {
                 ss[k] += (x as f64) * (x as f64);
             }
         }
-        let dim = dim_all;
         let n = n.max(1.0);
         let mean: Vec<f32> = s.iter().map(|&v| (v / n) as f32).collect();
-        let std = (0..dim).map(|k| ((ss[k] / n - (s[k] / n).powi(2)).max(0.0).sqrt() as f32).max(Self::STD_FLOOR)).collect();
+        let std = (0..dim_all).map(|k| ((ss[k] / n - (s[k] / n).powi(2)).max(0.0).sqrt() as f32).max(Self::STD_FLOOR)).collect();
         ObsNorm { mean, std }
     }
 
