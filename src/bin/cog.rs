@@ -104,6 +104,11 @@ enum Command {
         /// in the paper), in (0, 0.5]. Default: N(0, 0.1) kept 0.1 clear, closes at about −0.9.
         #[arg(long, value_name = "SD")]
         gripper_noise: Option<f64>,
+        /// Standard deviation (m, per axis) of the target grasp's descent aim, drawn apart from
+        /// its approach's N(0, 6 mm): 0 aims the descent at the target's centre. `take_target`
+        /// only; not in the paper. Default: the descent aims where the approach did.
+        #[arg(long, value_name = "SD")]
+        descent_aim: Option<f64>,
         #[arg(long, value_name = "FILE.npz")]
         out: PathBuf,
     },
@@ -336,14 +341,18 @@ fn parse_policies(s: &str) -> Result<Vec<PolicyShare>> {
 
 #[allow(clippy::too_many_arguments)]
 fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, seed: u64, policies: Option<String>, starts: Starts,
-           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, target_jitter: Option<[f64; 2]>, hold: cog::scripted::Hold, gripper_noise: Option<f64>, out: &Path) -> Result<()> {
+           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, target_jitter: Option<[f64; 2]>, hold: cog::scripted::Hold, gripper_noise: Option<f64>, descent_aim: Option<f64>, out: &Path) -> Result<()> {
     let policies = match policies {
         Some(p) => parse_policies(&p)?,
         None => default_policies(task, kind),
     };
-    let options = cog::scripted::Options { reversal: reversal.unwrap_or(cog::scripted::REVERSAL), hold, push_drop: 0.0, gripper_noise };
+    let options = cog::scripted::Options { reversal: reversal.unwrap_or(cog::scripted::REVERSAL), hold, push_drop: 0.0, gripper_noise, descent_aim };
     options.validate("--reversal")?;
     options.validate_gripper_noise("--gripper-noise")?;
+    options.validate_descent_aim("--descent-aim")?;
+    if descent_aim.is_some() && !policies.iter().any(|p| cog::scripted::reads_descent_aim(&p.name)) {
+        anyhow::bail!("--descent-aim: only take_target (the drawer's task data) reads it, and the mixture has none");
+    }
     if reversal.is_some() && !policies.iter().any(|p| cog::scripted::reads_reversal(&p.name)) {
         anyhow::bail!("--reversal: only the suboptimal openings read it, and the mixture has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal to --policies)");
     }
@@ -524,8 +533,8 @@ fn main() -> ExitCode {
             }
             Ok(())
         })(),
-        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, out } => {
-            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, &out)
+        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, descent_aim, out } => {
+            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, descent_aim, &out)
         }
         Command::QProfile { config, method, seed, skill, rollouts, step, output } => (|| {
             let mut loaded = cog::experiment::config::Loaded::from_file(&config)?;

@@ -248,6 +248,7 @@ pub fn collect(spec: &CollectSpec, out: &Path, show_progress: bool) -> Result<Co
         hold: (spec.options.hold != scripted::Hold::Still).then_some(spec.options.hold),
         push_drop: (spec.options.push_drop != 0.0 && spec.policies.iter().any(|p| scripted::reads_push_drop(&p.name))).then_some(spec.options.push_drop),
         gripper_noise: spec.options.gripper_noise,
+        descent_aim: spec.options.descent_aim.filter(|_| spec.policies.iter().any(|p| scripted::reads_descent_aim(&p.name))),
         conditions: spec.task.conditions().iter().map(|s| s.to_string()).collect(),
         observation_layout,
         robot_state_layout: ROBOT_STATE_NAMES.iter().map(|s| s.to_string()).collect(),

@@ -111,6 +111,13 @@ pub struct DatasetConfig {
     /// every close at about −0.9. Left out of the settings and the dataset key when unset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gripper_noise: Option<f64>,
+    /// The standard deviation (m, per axis, 0 to 0.006) of the target grasp's descent aim,
+    /// drawn apart from its approach's N(0, 6 mm) (`scripted::Options::descent_aim`; 0: the
+    /// descent aims at the target's centre); only for mixtures with `take_target` (the drawer's
+    /// task data). Not in the paper. Left out of the settings and the dataset key when unset:
+    /// the descent aims where the approach did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub descent_aim: Option<f64>,
     /// With `end_with_script = false`: train on each episode only up to this many steps past
     /// where its script ended, the hold an episode of a fixed length just longer than the skill
     /// records (roboverse's collection runs each skill for a fixed `-t`, e.g. 30 steps for an
@@ -608,6 +615,16 @@ impl Loaded {
                 }
             }
             crate::scripted::Options { gripper_noise: d.gripper_noise, ..Default::default() }.validate_gripper_noise(&format!("{key}.gripper_noise"))?;
+            if d.descent_aim.is_some() {
+                crate::scripted::Options { descent_aim: d.descent_aim, ..Default::default() }.validate_descent_aim(&format!("{key}.descent_aim"))?;
+                let reads = match &d.policies {
+                    Some(p) => p.keys().any(|name| crate::scripted::reads_descent_aim(name)),
+                    None => crate::data::collect::default_policies(c.task, kind).iter().any(|p| crate::scripted::reads_descent_aim(&p.name)),
+                };
+                if !reads {
+                    bail!("{key}.descent_aim: only take_target (the drawer's task data) reads it, and this mixture has none");
+                }
+            }
             if let Some(j) = d.target_jitter {
                 crate::env::drawer::check_target_jitter(c.task, j, &format!("{key}.target_jitter"))?;
             }

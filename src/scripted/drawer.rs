@@ -278,11 +278,17 @@ pub fn unhelpful(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<G
 }
 
 /// The task data: from the open drawer, grasp the target (fingers along x, between the drawer's
-/// side walls), lift it out, return to neutral holding it. Success: the task's `target_taken`.
-pub fn take_target(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
+/// side walls), lift it out, return to neutral holding it. With `Options::descent_aim` the
+/// descent aims at its own draw (after every draw of the grasp, so that without it the episode
+/// is the same). Success: the task's `target_taken`.
+pub fn take_target(env: &Environment, rng: &mut ChaCha8Rng, opts: &Options) -> (Vec<Goal>, Check) {
     let target = body(env, "target_object");
     let yaw = ALONG_X + motion::body_yaw(env, target, FRAC_PI_2);
-    let g = randomised_grasp(rng, target, yaw, 0.03, 0.16);
+    let mut g = randomised_grasp(rng, target, yaw, 0.03, 0.16);
+    if let Some(sd) = opts.descent_aim {
+        let clip = 0.02;
+        g.descent_aim = if sd > 0.0 { [gauss(rng, 0.0, sd, -clip, clip), gauss(rng, 0.0, sd, -clip, clip)] } else { [0.0; 2] };
+    }
     (finish(motion::grasp(&g), Grip::Close), Check::Event("target_taken"))
 }
 

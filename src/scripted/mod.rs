@@ -184,6 +184,13 @@ pub struct Options {
     /// three bands ([`motion::noisy_spread_gripper`], not in the paper); `None`: N(0, 0.1) kept
     /// clear of the thresholds by 0.1 ([`motion::noisy`]).
     pub gripper_noise: Option<f64>,
+    /// The standard deviation (m, per axis) of the target grasp's descent aim, drawn apart from
+    /// its approach's (`take_target` only, see `reads_descent_aim`; not in the paper): the
+    /// approach still aims at the randomised point of Algorithm 1 (N(0, 6 mm)), the descent at a
+    /// second draw, so a descent that starts off the target's centre moves back toward it (0:
+    /// at the centre). `None`: the descent aims where the approach did (results/README.md,
+    /// session 45).
+    pub descent_aim: Option<f64>,
 }
 
 /// The action of a script whose plan is done (its return to neutral included).
@@ -219,7 +226,7 @@ pub const REVERSAL: f64 = 0.5;
 
 impl Default for Options {
     fn default() -> Self {
-        Options { reversal: REVERSAL, hold: Hold::Still, push_drop: 0.0, gripper_noise: None }
+        Options { reversal: REVERSAL, hold: Hold::Still, push_drop: 0.0, gripper_noise: None, descent_aim: None }
     }
 }
 
@@ -242,6 +249,16 @@ impl Options {
         Ok(())
     }
 
+    /// Checks `descent_aim`, naming the field as `field` (e.g. "data.task.descent_aim").
+    pub fn validate_descent_aim(&self, field: &str) -> Result<()> {
+        if let Some(sd) = self.descent_aim {
+            if !(0.0..=MAX_DESCENT_AIM).contains(&sd) {
+                anyhow::bail!("{field}: {sd} m is not a standard deviation in [0, {MAX_DESCENT_AIM}] (0 aims the descent at the target's centre; leave it out to aim it where the approach aimed)");
+            }
+        }
+        Ok(())
+    }
+
     /// Checks `push_drop`, naming the field as `field` (e.g. "data.prior.push_drop").
     pub fn validate_push_drop(&self, field: &str) -> Result<()> {
         if !(0.0..=MAX_PUSH_DROP).contains(&self.push_drop) {
@@ -257,6 +274,14 @@ pub const MAX_GRIPPER_NOISE: f64 = 0.5;
 /// The largest `Options::push_drop` (m): 3 cm below the push site (`mjcf/drawer.xml`, 30 mm
 /// above the drawer frame's origin) is the bottom edge of the top drawer's front (2 mm above it).
 pub const MAX_PUSH_DROP: f64 = 0.03;
+
+/// The largest `Options::descent_aim` (m): the approach's own aim error (`randomised_grasp`).
+pub const MAX_DESCENT_AIM: f64 = 0.006;
+
+/// Whether policy `name` reads `Options::descent_aim` (the task data's grasp of the target).
+pub fn reads_descent_aim(name: &str) -> bool {
+    name == "take_target"
+}
 
 /// Whether policy `name` reads `Options::push_drop` (it closes the top drawer).
 pub fn reads_push_drop(name: &str) -> bool {

@@ -470,7 +470,10 @@ pub fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
 pub struct GraspParams {
     pub body: usize,
     pub yaw: f64,
+    /// The approach's aim: the offset (m, x and y) from the body's centre it moves above.
     pub aim: [f64; 2],
+    /// The descent's aim (m, x and y): `aim` unless the script draws its own.
+    pub descent_aim: [f64; 2],
     pub above_z: f64,
     pub grasp_z: f64,
     pub close_within: f64,
@@ -486,7 +489,7 @@ pub const RELEASE_LIMIT: usize = 6;
 pub fn grasp(g: &GraspParams) -> Vec<Goal> {
     vec![
         mv(above_body(g.body, g.aim, g.above_z), g.yaw, Grip::Open, 0.02, 14),
-        Goal::Move { to: above_body(g.body, g.aim, g.grasp_z), yaw: g.yaw, grip: Grip::Open, within: g.close_within, floor: g.floor_z, limit: 10, speed: 0.6 },
+        Goal::Move { to: above_body(g.body, g.descent_aim, g.grasp_z), yaw: g.yaw, grip: Grip::Open, within: g.close_within, floor: g.floor_z, limit: 10, speed: 0.6 },
         Goal::Squeeze { limit: SQUEEZE_LIMIT },
         mv(vertical(g.lift_z), g.yaw, Grip::Close, 0.02, 8),
     ]

@@ -15,10 +15,13 @@ const TRAY_AIM: f64 = 0.02;
 /// aim error N(0, 6 mm) per axis, yaw error N(0, 0.1 rad), grasp height above `low_z` jittered
 /// by |N(0, 10 mm)|, close when within N(12 mm, 5 mm) of the aim point, lift once the fingers have settled.
 pub(crate) fn randomised_grasp(rng: &mut ChaCha8Rng, body: usize, yaw: f64, low_z: f64, lift_z: f64) -> GraspParams {
+    let yaw = yaw + gauss(rng, 0.0, 0.1, -0.3, 0.3);
+    let aim = [gauss(rng, 0.0, 0.006, -0.02, 0.02), gauss(rng, 0.0, 0.006, -0.02, 0.02)];
     GraspParams {
         body,
-        yaw: yaw + gauss(rng, 0.0, 0.1, -0.3, 0.3),
-        aim: [gauss(rng, 0.0, 0.006, -0.02, 0.02), gauss(rng, 0.0, 0.006, -0.02, 0.02)],
+        yaw,
+        aim,
+        descent_aim: aim,
         above_z: uniform(rng, 0.09, 0.12),
         grasp_z: low_z + gauss(rng, 0.0, 0.01, -0.03, 0.03).abs(),
         close_within: gauss(rng, 0.012, 0.005, 0.004, 0.025),
