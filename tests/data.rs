@@ -415,3 +415,34 @@ fn a_widened_target_jitter_reaches_the_task_data_and_its_metadata() {
     }
     assert!(spreads[0] <= 0.0121 && spreads[1] > 0.02, "target y spreads {spreads:?}");
 }
+
+/// `Options::descent_aim` is recorded in a task dataset's metadata and changes its episodes; a
+/// mixture without `take_target` does not read it, and its metadata does not say it.
+#[test]
+fn the_descent_aim_is_recorded_where_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = |descent_aim| CollectSpec {
+        task: TaskKind::Drawer,
+        kind: DataKind::Task,
+        obs: ObsMode::State,
+        transitions: 4 * 80,
+        seed: 5,
+        policies: vec![PolicyShare { name: "take_target".into(), weight: 1.0 }],
+        starts: cog::data::Starts::Own,
+        episode_len: 80,
+        workers: 2,
+        options: cog::scripted::Options { descent_aim, ..Default::default() },
+        target_jitter: None,
+    };
+    let (aimed, centred) = (dir.path().join("aimed.npz"), dir.path().join("centred.npz"));
+    collect(&task(None), &aimed, false).unwrap();
+    collect(&task(Some(0.0)), &centred, false).unwrap();
+    let (a, c) = (Dataset::open(&aimed).unwrap(), Dataset::open(&centred).unwrap());
+    assert_eq!((a.meta.descent_aim, c.meta.descent_aim), (None, Some(0.0)));
+    assert_ne!(a.actions, c.actions, "a centred descent, other actions");
+    let mut prior = random_spec(ObsMode::State, 1);
+    prior.options.descent_aim = Some(0.0);
+    let p = dir.path().join("prior.npz");
+    collect(&prior, &p, false).unwrap();
+    assert_eq!(Dataset::open(&p).unwrap().meta.descent_aim, None);
+}
