@@ -700,7 +700,7 @@ fn state_inputs_are_standardised_by_the_training_data_and_the_policy_file_keeps_
     // The same weights with and without the standardisation act differently; the saved policy
     // carries it, so the loaded policy acts as the trained one.
     let dir = tempfile::tempdir().unwrap();
-    let net = NetConfig::State { obs_dim: 3, hidden: vec![16], norm: Some(n), actor_layer_norm: None, actor_leaky_relu: false, relative: Vec::new() };
+    let net = NetConfig::mlp(3, vec![16]).with_norm(Some(n));
     let bc = Bc::new(&BcConfig { net, act_dim: 8, ..Default::default() }).unwrap();
     let path = dir.path().join("p.pt");
     bc.save_policy(&path).unwrap();

@@ -79,7 +79,7 @@ fn checkpoint_resume_is_bitwise_identical() {
 
     // Same layers, other observation statistics (datasets collected again): an error that says so.
     let norm = Some(ObsNorm { mean: vec![0.5, 0.5], std: vec![2.0, 2.0] });
-    let mut other = Cql::new(&CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm, actor_layer_norm: None, actor_leaky_relu: false, relative: Vec::new() }, ..cfg() }).unwrap();
+    let mut other = Cql::new(&CqlConfig { net: NetConfig::mlp(2, vec![32, 32]).with_norm(norm), ..cfg() }).unwrap();
     let e = other.load_checkpoint(&ck).unwrap_err().to_string();
     assert!(e.contains("observation statistics") && e.contains("cql.ckpt"), "{e}");
     // Other layers: the general error.
@@ -196,7 +196,7 @@ fn recycling_dormant_units_keeps_outputs_and_resumes() {
 fn layer_normalised_actors_keep_their_units_and_resume() {
     use cog::learn::nets::LayerNormKind::{self, Affine, Plain};
     cog::device::set_torch_threads(1);
-    let with = |k: LayerNormKind| CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: Some(k), actor_leaky_relu: false, relative: Vec::new() }, ..cfg() };
+    let with = |k: LayerNormKind| CqlConfig { net: NetConfig::mlp(2, vec![32, 32]).with_actor_layer_norm(Some(k)), ..cfg() };
     let obs = four_states();
     let plain = Cql::new(&cfg()).unwrap();
     silence_last_layer(&plain);
@@ -230,7 +230,7 @@ fn layer_normalised_actors_keep_their_units_and_resume() {
 #[test]
 fn leaky_actors_still_train_a_silenced_layer_and_resume() {
     cog::device::set_torch_threads(1);
-    let leaky = CqlConfig { net: NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm: None, actor_layer_norm: None, actor_leaky_relu: true, relative: Vec::new() }, ..cfg() };
+    let leaky = CqlConfig { net: NetConfig::mlp(2, vec![32, 32]).with_actor_leaky_relu(true), ..cfg() };
     let obs = four_states();
     let last_layer = |l: &Cql| Vec::<f32>::try_from(&l.policy.trunk.layers.last().unwrap().w.detach().contiguous().view([-1])).unwrap();
     let mut data = union(7);
@@ -265,7 +265,7 @@ fn relative_inputs_are_the_pairs_differences_and_resume() {
     assert_eq!(norm.mean.len(), 3);
     assert!((norm.mean[2] - mean).abs() < 1e-6 && (norm.std[2] - std).abs() < 1e-6, "{norm:?}: the differences' mean {mean}, std {std}");
     assert_eq!(norm.mean[..2], ObsNorm::from_rows(2, rows.iter().map(|r| &r[..])).mean[..], "the observation's statistics are unchanged");
-    let rel = |norm: Option<ObsNorm>| NetConfig::State { obs_dim: 2, hidden: vec![32, 32], norm, actor_layer_norm: None, actor_leaky_relu: false, relative: vec![[0, 1]] };
+    let rel = |norm: Option<ObsNorm>| NetConfig::mlp(2, vec![32, 32]).with_norm(norm).with_relative(vec![[0, 1]]);
     let raw = Cql::new(&CqlConfig { net: rel(None), ..cfg() }).unwrap();
     let want = tch::Tensor::cat(&[obs.shallow_clone(), obs.select(1, 0).unsqueeze(1) - obs.select(1, 1).unsqueeze(1)], 1);
     assert!(raw.q1.features(&obs).equal(&want), "raw: the observation, then x0 − x1");

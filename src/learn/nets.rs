@@ -154,6 +154,34 @@ impl NetConfig {
     pub fn mlp(obs_dim: i64, hidden: Vec<i64>) -> Self {
         NetConfig::State { obs_dim, hidden, norm: None, actor_layer_norm: None, actor_leaky_relu: false, relative: Vec::new() }
     }
+    /// State MLPs with these input statistics (`mlp(…).with_norm(…)`); pixel networks unchanged.
+    pub fn with_norm(mut self, stats: Option<ObsNorm>) -> Self {
+        if let NetConfig::State { norm, .. } = &mut self {
+            *norm = stats;
+        }
+        self
+    }
+    /// State MLPs whose policy's hidden layers have this layer norm; pixel networks unchanged.
+    pub fn with_actor_layer_norm(mut self, kind: Option<LayerNormKind>) -> Self {
+        if let NetConfig::State { actor_layer_norm, .. } = &mut self {
+            *actor_layer_norm = kind;
+        }
+        self
+    }
+    /// State MLPs whose policy's hidden layers use leaky ReLU or not; pixel networks unchanged.
+    pub fn with_actor_leaky_relu(mut self, leaky: bool) -> Self {
+        if let NetConfig::State { actor_leaky_relu, .. } = &mut self {
+            *actor_leaky_relu = leaky;
+        }
+        self
+    }
+    /// State MLPs with these `relative` pairs; pixel networks unchanged.
+    pub fn with_relative(mut self, pairs: Vec<[usize; 2]>) -> Self {
+        if let NetConfig::State { relative, .. } = &mut self {
+            *relative = pairs;
+        }
+        self
+    }
     /// The same networks without the input standardisation's statistics: what two configs
     /// whose data differ, and nothing else, have in common.
     pub fn without_obs_norm(&self) -> NetConfig {
