@@ -422,17 +422,13 @@ fn a_widened_target_jitter_reaches_the_task_data_and_its_metadata() {
 fn the_descent_aim_is_recorded_where_it_is_read() {
     let dir = tempfile::tempdir().unwrap();
     let task = |descent_aim| CollectSpec {
-        task: TaskKind::Drawer,
         kind: DataKind::Task,
-        obs: ObsMode::State,
         transitions: 4 * 80,
         seed: 5,
         policies: vec![PolicyShare { name: "take_target".into(), weight: 1.0 }],
-        starts: cog::data::Starts::Own,
         episode_len: 80,
-        workers: 2,
         options: cog::scripted::Options { descent_aim, ..Default::default() },
-        target_jitter: None,
+        ..random_spec(ObsMode::State, 2)
     };
     let (aimed, centred) = (dir.path().join("aimed.npz"), dir.path().join("centred.npz"));
     collect(&task(None), &aimed, false).unwrap();
