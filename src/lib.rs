@@ -6,9 +6,10 @@
 //! tasks and the environment loop), [`scripted`] (the data-collecting policies), [`data`]
 //! (datasets and their collection), [`rollout`] (episodes as image sequences), [`device`] (where
 //! tensors live), [`learn`] (CQL, SAC and BC in tch), [`experiment`] (configs, the runner, the
-//! report), [`bench`] (the figures the README quotes).
+//! report), [`bench`] (the figures the README quotes), [`cli`] (what the two programs share).
 
 pub mod bench;
+pub mod cli;
 pub mod data;
 pub mod device;
 pub mod env;

@@ -71,3 +71,23 @@ fn collect_refuses_a_bad_target_jitter_before_writing() {
     assert!(stderr.contains("--target-jitter: y half-width 0.04"), "{stderr}");
     assert!(!std::path::Path::new(out).exists(), "nothing written on error");
 }
+
+/// Piped into a reader that has gone (`run-experiment --check … | head -0`), the programs exit
+/// quietly with status 0 rather than panic on the broken pipe. The read end is closed before
+/// the program's first write in practice (it starts up first), and if it were not, the test
+/// would pass without testing.
+#[test]
+fn a_closed_pipe_on_stdout_ends_the_program_quietly() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_run-experiment"))
+        .args(["--check", "configs/quickstart.toml"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run-experiment runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+}

@@ -512,6 +512,7 @@ fn bench(b: Bench) -> Result<()> {
 
 fn main() -> ExitCode {
     cog::learn::tune_allocator();
+    cog::cli::quiet_broken_pipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render { scene, task, condition, seed, camera, size, quality, out } => match (scene, task) {

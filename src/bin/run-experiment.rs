@@ -43,6 +43,7 @@ struct Cli {
 
 fn main() -> ExitCode {
     cog::learn::tune_allocator();
+    cog::cli::quiet_broken_pipe();
     let cli = Cli::parse();
     let loaded = match &cli.config {
         Some(path) => Loaded::from_file(path),
