@@ -128,6 +128,15 @@ pub struct DatasetConfig {
 }
 
 impl DatasetConfig {
+    /// Whether a policy of this dataset's mixture (its `policies`, or the task's default
+    /// mixture for `kind`) is one that `reads` says reads an option.
+    fn mixture_reads(&self, task: TaskKind, kind: DataKind, reads: fn(&str) -> bool) -> bool {
+        match &self.policies {
+            Some(p) => p.keys().any(|name| reads(name)),
+            None => crate::data::collect::default_policies(task, kind).iter().any(|p| reads(&p.name)),
+        }
+    }
+
     /// Whether training stops where each script ended (`end_with_script`): by default for the
     /// prior data, not for the task data, whose hold is the rewarded goal.
     pub fn ends_with_script(&self, kind: DataKind) -> bool {
@@ -605,11 +614,7 @@ impl Loaded {
             }
             if let Some(drop) = d.push_drop {
                 crate::scripted::Options { push_drop: drop, ..Default::default() }.validate_push_drop(&format!("{key}.push_drop"))?;
-                let reads = match &d.policies {
-                    Some(p) => p.keys().any(|name| crate::scripted::reads_push_drop(name)),
-                    None => crate::data::collect::default_policies(c.task, kind).iter().any(|p| crate::scripted::reads_push_drop(&p.name)),
-                };
-                if !reads {
+                if !d.mixture_reads(c.task, kind, crate::scripted::reads_push_drop) {
                     let closes: Vec<&str> = crate::scripted::NAMES.iter().copied().filter(|n| crate::scripted::reads_push_drop(n)).collect();
                     bail!("{key}.push_drop: only the drawer's top-drawer closes read it ({}), and this mixture has none", closes.join(", "));
                 }
@@ -617,11 +622,7 @@ impl Loaded {
             crate::scripted::Options { gripper_noise: d.gripper_noise, ..Default::default() }.validate_gripper_noise(&format!("{key}.gripper_noise"))?;
             if d.descent_aim.is_some() {
                 crate::scripted::Options { descent_aim: d.descent_aim, ..Default::default() }.validate_descent_aim(&format!("{key}.descent_aim"))?;
-                let reads = match &d.policies {
-                    Some(p) => p.keys().any(|name| crate::scripted::reads_descent_aim(name)),
-                    None => crate::data::collect::default_policies(c.task, kind).iter().any(|p| crate::scripted::reads_descent_aim(&p.name)),
-                };
-                if !reads {
+                if !d.mixture_reads(c.task, kind, crate::scripted::reads_descent_aim) {
                     bail!("{key}.descent_aim: only take_target (the drawer's task data) reads it, and this mixture has none");
                 }
             }

@@ -3,7 +3,7 @@
 //! task data).
 
 use super::motion::{self, dist3, gauss, mv, put_down, uniform, vertical, Goal, Grip, Point};
-use super::pick_place::{randomised_grasp, tray_drop};
+use super::pick_place::{randomised_grasp, tray_drop, AIM_CLIP};
 use super::{body, numeric, site, Check, Options};
 use crate::env::Environment;
 use rand::Rng;
@@ -286,8 +286,7 @@ pub fn take_target(env: &Environment, rng: &mut ChaCha8Rng, opts: &Options) -> (
     let yaw = ALONG_X + motion::body_yaw(env, target, FRAC_PI_2);
     let mut g = randomised_grasp(rng, target, yaw, 0.03, 0.16);
     if let Some(sd) = opts.descent_aim {
-        let clip = 0.02;
-        g.descent_aim = if sd > 0.0 { [gauss(rng, 0.0, sd, -clip, clip), gauss(rng, 0.0, sd, -clip, clip)] } else { [0.0; 2] };
+        g.descent_aim = if sd > 0.0 { [gauss(rng, 0.0, sd, -AIM_CLIP, AIM_CLIP), gauss(rng, 0.0, sd, -AIM_CLIP, AIM_CLIP)] } else { [0.0; 2] };
     }
     (finish(motion::grasp(&g), Grip::Close), Check::Event("target_taken"))
 }

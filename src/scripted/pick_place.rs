@@ -10,13 +10,15 @@ use rand_chacha::ChaCha8Rng;
 
 /// Where drop points are drawn above the tray: its centre ± this (m, x and y).
 const TRAY_AIM: f64 = 0.02;
+/// The farthest a randomised grasp aims from the body's centre (m, per axis): its draws are clipped here.
+pub(crate) const AIM_CLIP: f64 = 0.02;
 
 /// The randomised top-down grasp of a small object (Algorithm 1), shared with the drawer scene:
 /// aim error N(0, 6 mm) per axis, yaw error N(0, 0.1 rad), grasp height above `low_z` jittered
 /// by |N(0, 10 mm)|, close when within N(12 mm, 5 mm) of the aim point, lift once the fingers have settled.
 pub(crate) fn randomised_grasp(rng: &mut ChaCha8Rng, body: usize, yaw: f64, low_z: f64, lift_z: f64) -> GraspParams {
     let yaw = yaw + gauss(rng, 0.0, 0.1, -0.3, 0.3);
-    let aim = [gauss(rng, 0.0, 0.006, -0.02, 0.02), gauss(rng, 0.0, 0.006, -0.02, 0.02)];
+    let aim = [gauss(rng, 0.0, 0.006, -AIM_CLIP, AIM_CLIP), gauss(rng, 0.0, 0.006, -AIM_CLIP, AIM_CLIP)];
     GraspParams {
         body,
         yaw,
