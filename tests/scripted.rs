@@ -1086,6 +1086,7 @@ fn a_centred_descent_closes_nearer_the_targets_centre() {
         mean_offset.push(offsets.iter().sum::<f64>() / offsets.len() as f64);
     }
     let (aimed, centred) = (mean_offset[0], mean_offset[1]);
+    eprintln!("mean xy offset at the close over 30 grasps: {centred:.4} m centred, {aimed:.4} m aimed as the approach");
     assert!(centred < 0.7 * aimed && centred < 0.006, "mean xy offset at the close: {centred:.4} m centred against {aimed:.4} m aimed as the approach");
     assert!(scripted::Options { descent_aim: Some(0.007), ..Default::default() }.validate_descent_aim("f").is_err());
     assert!(scripted::reads_descent_aim("take_target") && !scripted::reads_descent_aim("grasp"));
