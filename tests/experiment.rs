@@ -485,6 +485,8 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
         (good.replace(r#"methods = ["cog"]"#, r#"methods = ["cog", "dqn"]"#), "methods[1]", "unknown variant `dqn`"),
         (good.replace("final_trials = 2", "final_trials = 2\nconditions = [\"object_in_tray\"]"), "eval.conditions", "valid: object_in_gripper, object_on_table"),
         (good.replace("gradient_steps = 60", "gradient_steps = \"many\""), "training.gradient_steps", "invalid type"),
+        (good.replace("gradient_steps = 60", "gradient_steps = 60\ntask_share = 1.0"), "training.task_share", "between 0 and 1"),
+        (good.replace("gradient_steps = 60", "gradient_steps = 60\ntask_share = 0.5").replace(r#"methods = ["cog"]"#, r#"methods = ["no_prior", "bc_init"]"#), "training.task_share", "train on prior and task data together"),
         (good.replace("seed = 3", "seed = 3\npolicies = { teleport = 1.0 }"), "data.prior.policies", "teleport"),
         (good.replace("seed = 3", "seed = 3\nend_with_script = \"yes\""), "data.prior.end_with_script", "invalid type"),
         (good.replace("seed = 3", "seed = 3\nstarts = \"anywhere\""), "data.prior.starts", "unknown variant `anywhere`"),
@@ -669,7 +671,7 @@ fn prior_episodes_train_up_to_where_their_scripts_ended_or_a_few_steps_past() {
     let (prior, task) = (Dataset::open(&pp).unwrap(), Dataset::open(&tp).unwrap());
     let scripted = |d: &Dataset| d.episode_lengths.iter().sum::<i64>() as usize;
     assert!(scripted(&prior) < 160, "grasp scripts end before 40 steps");
-    let len = |m, so| for_method(m, &prior, &task, so, (1.0, 0.0)).unwrap().0.len();
+    let len = |m, so| for_method(m, &prior, &task, so, (1.0, 0.0), None).unwrap().0.len();
     use cog::data::Span::{Script, ScriptAnd, Whole};
     assert_eq!(len(Method::Cog, (Whole, Whole)), 320);
     assert_eq!(len(Method::Cog, (Script, Whole)), scripted(&prior) + 160);
@@ -683,9 +685,33 @@ fn prior_episodes_train_up_to_where_their_scripts_ended_or_a_few_steps_past() {
     assert_eq!(len(Method::Cog, (ScriptAnd(40), Whole)), 320);
     // The original's --use-positive-rew: 0/1 → 4/10, prior rewards zeroed first.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let (mut s, _) = for_method(Method::Cog, &prior, &task, (Script, Whole), (6.0, 4.0)).unwrap();
+    let (mut s, _) = for_method(Method::Cog, &prior, &task, (Script, Whole), (6.0, 4.0), None).unwrap();
     let r = Vec::<f32>::try_from(s.sample(512, &mut rng, tch::Device::Cpu).unwrap().reward).unwrap();
     assert!(r.iter().all(|&x| x == 4.0 || x == 10.0) && r.contains(&10.0) && r.contains(&4.0), "{r:?}");
+    // training.task_share: that share of every batch comes from the task data (its rows
+    // recognised by their observations), where the union gives it its share of the transitions.
+    let task_rows: std::collections::HashSet<Vec<u32>> =
+        task.obs_index.iter().map(|&o| task.state(o as usize).iter().map(|x| x.to_bits()).collect()).collect();
+    let from_task = |s: &mut Box<dyn cog::learn::Sampler + '_>, rng: &mut rand_chacha::ChaCha8Rng| {
+        let obs = s.sample(200, rng, tch::Device::Cpu).unwrap().obs;
+        let v = Vec::<f32>::try_from(obs.view([-1])).unwrap();
+        v.chunks(task.meta.state_dim()).filter(|row| task_rows.contains(&row.iter().map(|x| x.to_bits()).collect::<Vec<_>>())).count()
+    };
+    for share in [0.25, 0.5, 0.9] {
+        let (mut s, _) = for_method(Method::Cog, &prior, &task, (Whole, Whole), (1.0, 0.0), Some(share)).unwrap();
+        assert_eq!(s.len(), 320);
+        for _ in 0..3 {
+            assert_eq!(from_task(&mut s, &mut rng), (200.0 * share) as usize, "share {share}");
+        }
+    }
+    let (mut union, _) = for_method(Method::Cog, &prior, &task, (Script, Whole), (1.0, 0.0), None).unwrap();
+    let n = (0..10).map(|_| from_task(&mut union, &mut rng)).sum::<usize>() as f64 / 2000.0;
+    let expected = 160.0 / (scripted(&prior) + 160) as f64;
+    assert!((n - expected).abs() < 0.05, "uniform over the union: {n:.3} of a batch from the task data, expected {expected:.3}");
+    // A share only splits phases with both data: "no prior data" and BC-init's phases are as without.
+    assert_eq!(for_method(Method::NoPrior, &prior, &task, (Whole, Whole), (1.0, 0.0), Some(0.5)).unwrap().0.len(), 160);
+    let (a, b) = for_method(Method::BcInit, &prior, &task, (Whole, Whole), (1.0, 0.0), Some(0.5)).unwrap();
+    assert_eq!((a.len(), b.map(|b| b.len())), (160, Some(160)));
 }
 
 #[test]

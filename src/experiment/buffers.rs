@@ -1,11 +1,12 @@
 //! From datasets to the learners' replay buffers, per method: prior rewards zeroed for COG and
 //! SAC (the prior data carries no reward for the new task, paper §3), unions sampled uniformly as
-//! the original COG did, and the oracle's hand-picked successful trajectories.
+//! the original COG did (or with a fixed task share per batch, `training.task_share`, not in the
+//! paper), and the oracle's hand-picked successful trajectories.
 
 use super::config::Method;
 use crate::data::sampler::DatasetSampler;
 use crate::data::{Dataset, Span};
-use crate::learn::{InMemory, Sampler};
+use crate::learn::{InMemory, Mixture, Sampler};
 use anyhow::{bail, Result};
 
 /// Which transitions of a dataset go into a buffer, and with which reward.
@@ -48,12 +49,16 @@ pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: b
 /// pixel datasets are read from their files batch by batch.
 /// `spans`: (prior, task) — how much of each episode to train on.
 /// `reward_map`: (scale, shift) — the learner sees `scale · r + shift` (after zeroing).
+/// `task_share`: where a phase trains on prior and task data together, draw this share of every
+/// batch from the task data and the rest from the prior data ([`Mixture`]); `None`: one union,
+/// sampled uniformly.
 pub fn for_method<'a>(
     method: Method,
     prior: &'a Dataset,
     task: &'a Dataset,
     spans: (Span, Span),
     reward_map: (f32, f32),
+    task_share: Option<f64>,
 ) -> Result<(Box<dyn Sampler + 'a>, Option<Box<dyn Sampler + 'a>>)> {
     if prior.meta.obs_mode != task.meta.obs_mode || prior.meta.state_dim() != task.meta.state_dim() {
         bail!("the prior and task datasets have different observations ({} vs {})", prior.path().display(), task.path().display());
@@ -86,7 +91,18 @@ pub fn for_method<'a>(
             Ok(Box::new(buf.expect("at least one dataset per phase")))
         }
     };
-    let first = build(&a)?;
+    let first = match task_share {
+        Some(share) if a.len() == 2 => {
+            let (p, t) = (build(&a[..1])?, build(&a[1..])?);
+            for (part, what) in [(&p, "prior"), (&t, "task")] {
+                if part.is_empty() {
+                    bail!("{}: training.task_share draws from the {what} data, and it has no transitions to train on", method.name());
+                }
+            }
+            Box::new(Mixture { parts: vec![(p, 1.0 - share), (t, share)] })
+        }
+        _ => build(&a)?,
+    };
     if first.is_empty() {
         bail!("{}: no transitions to train on (no successful episodes for bc_oracle?)", method.name());
     }

@@ -51,6 +51,11 @@ impl Method {
     pub fn is_cql(self) -> bool {
         matches!(self, Method::Cog | Method::NoPrior | Method::BcInit)
     }
+    /// Whether the method trains on prior and task data together (COG, SAC, BC all, BC oracle):
+    /// the methods that `training.task_share` applies to.
+    pub fn trains_on_union(self) -> bool {
+        matches!(self, Method::Cog | Method::Sac | Method::BcAll | Method::BcOracle)
+    }
     /// Whether the method behaviour-clones (BC all, BC oracle, BC-init's first phase).
     pub fn clones(self) -> bool {
         matches!(self, Method::BcAll | Method::BcOracle | Method::BcInit)
@@ -172,6 +177,12 @@ pub struct TrainingConfig {
     pub bc_init_steps: Option<u64>,
     /// Write a checkpoint every this many steps (default: eval.every).
     pub checkpoint_every: Option<u64>,
+    /// Not in the paper: the share of every batch drawn from the task data, the rest from the
+    /// prior data, for the methods that train on both (cog, sac, bc_all, bc_oracle). Default: the
+    /// union sampled uniformly, as the original COG code did (Equation 1: D_prior ∪ D_T; on the
+    /// drawer config its 40K task transitions beside the ~74K of the prior trained on, ~0.35).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task_share: Option<f64>,
     /// Also keep every checkpoint, and one of the final learner, as
     /// `cells/CELL/checkpoints/phaseP-stepN.ckpt` beside its policy `policy-stepN.pt`, for
     /// `cog q-profile --step N` and `cog rollout --policy` along training (default false: only
@@ -453,6 +464,9 @@ impl Loaded {
         if method != Method::BcInit {
             c.training.bc_init_steps = None;
         }
+        if !method.trains_on_union() {
+            c.training.task_share = None;
+        }
         c
     }
 
@@ -565,6 +579,14 @@ impl Loaded {
         }
         if c.training.checkpoint_every == Some(0) {
             bail!("training.checkpoint_every: must be at least 1");
+        }
+        if let Some(share) = c.training.task_share {
+            if !(share > 0.0 && share < 1.0) {
+                bail!("training.task_share: {share} is not a share of a batch; give a number between 0 and 1 (exclusive), or remove it for the union sampled uniformly");
+            }
+            if !c.methods.iter().any(|m| m.trains_on_union()) {
+                bail!("training.task_share: only the methods that train on prior and task data together (cog, sac, bc_all, bc_oracle) read it, and methods has none of them");
+            }
         }
         if c.eval.every == 0 {
             bail!("eval.every: must be at least 1");
@@ -730,6 +752,12 @@ impl Loaded {
         (d.prior.span(DataKind::Prior), d.task.span(DataKind::Task))
     }
 
+    /// The share of each batch drawn from the task data, where `method` reads one
+    /// (`training.task_share`); `None`: the union sampled uniformly.
+    pub fn task_share(&self, method: Method) -> Option<f64> {
+        self.config.training.task_share.filter(|_| method.trains_on_union())
+    }
+
     pub fn bc_init_steps(&self) -> u64 {
         self.config.training.bc_init_steps.unwrap_or(self.config.training.gradient_steps / 2)
     }
@@ -815,6 +843,7 @@ mod tests {
         assert_eq!(same(&load("actor_leaky_relu = true", "")), vec![]);
         assert_eq!(same(&load("relative_inputs = true", "")), vec![]);
         assert_eq!(methods(same(&load("", "bc_init_steps = 700"))), methods(vec![Cog, NoPrior, BcAll, BcOracle, Sac]));
+        assert_eq!(methods(same(&load("", "task_share = 0.5"))), methods(vec![NoPrior, BcInit]));
         // The quickstart sets CQL's keys and the warm start, so only the CQL methods but
         // BC-init read all of it; a config with no learner keys gives every method its hash.
         let plain = Loaded::from_text(&QUICKSTART[..QUICKSTART.find("\n[learner]\n").unwrap()], Path::new("p.toml")).unwrap();

@@ -557,7 +557,7 @@ fn run_cell(sh: &Shared, cell: &Cell) -> Result<CellResult> {
     let progress_path = cell.dir.join("progress.json");
     let obs_dim = sh.task.meta.state_dim();
     let stats = obs_stats(loaded, cell.method, sh.prior, sh.task);
-    let (mut buf_a, mut buf_b) = buffers::for_method(cell.method, sh.prior, sh.task, loaded.spans(), loaded.reward_map())?;
+    let (mut buf_a, mut buf_b) = buffers::for_method(cell.method, sh.prior, sh.task, loaded.spans(), loaded.reward_map(), loaded.task_share(cell.method))?;
     let phases: Vec<u64> = if cell.method == Method::BcInit {
         vec![loaded.bc_init_steps(), cfg.training.gradient_steps]
     } else {

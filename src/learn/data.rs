@@ -225,11 +225,11 @@ impl Sampler for InMemory {
 
 /// Draws a fixed share of every batch from each source (shares are rounded; the last source takes
 /// the remainder), then concatenates.
-pub struct Mixture {
-    pub parts: Vec<(Box<dyn Sampler>, f64)>,
+pub struct Mixture<'a> {
+    pub parts: Vec<(Box<dyn Sampler + 'a>, f64)>,
 }
 
-impl Sampler for Mixture {
+impl Sampler for Mixture<'_> {
     fn sample(&mut self, batch: usize, rng: &mut ChaCha8Rng, device: Device) -> Result<Batch> {
         let total: f64 = self.parts.iter().map(|p| p.1).sum();
         let mut left = batch;
