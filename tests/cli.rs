@@ -72,6 +72,37 @@ fn collect_refuses_a_bad_target_jitter_before_writing() {
     assert!(!std::path::Path::new(out).exists(), "nothing written on error");
 }
 
+/// `cog collect`'s options that only some scripts read are refused, before anything is
+/// collected, where the mixture has none of those scripts (the default one or `--policies`).
+#[test]
+fn collect_refuses_an_option_no_policy_of_the_mixture_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("d.npz");
+    let out = out.to_str().unwrap();
+    let base = ["collect", "--transitions", "80", "--workers", "1", "--out", out];
+    let with = |extra: &[&str]| {
+        let mut a = base.to_vec();
+        a.extend(extra);
+        cog(&a)
+    };
+    for (args, flag, says) in [
+        (&["--task", "drawer", "--kind", "prior", "--descent-aim", "0"][..], "--descent-aim", "only take_target"),
+        (&["--task", "drawer", "--kind", "task", "--policies", "random=1", "--descent-aim", "0"][..], "--descent-aim", "only take_target"),
+        (&["--task", "drawer", "--kind", "prior", "--reversal", "0.3"][..], "--reversal", "only the suboptimal openings"),
+        (&["--task", "drawer", "--kind", "prior", "--policies", "drawer_open=1", "--reversal", "0.3"][..], "--reversal", "only the suboptimal openings"),
+    ] {
+        let (code, _, stderr) = with(args);
+        assert_eq!(code, 1, "{args:?}: {stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+        assert!(stderr.contains(flag) && stderr.contains(says), "{args:?}: {stderr}");
+        assert!(!std::path::Path::new(out).exists(), "nothing written on error");
+    }
+    // With a policy that reads it, the same option is taken.
+    let (code, _, stderr) = with(&["--task", "drawer", "--kind", "task", "--descent-aim", "0"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(std::path::Path::new(out).exists());
+}
+
 /// Piped into a reader that has gone (`run-experiment --check … | head -0`), the programs exit
 /// quietly with status 0 rather than panic on the broken pipe. The read end is closed before
 /// the program's first write in practice (it starts up first), and if it were not, the test

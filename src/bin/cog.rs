@@ -350,10 +350,10 @@ fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, see
     options.validate("--reversal")?;
     options.validate_gripper_noise("--gripper-noise")?;
     options.validate_descent_aim("--descent-aim")?;
-    if descent_aim.is_some() && !policies.iter().any(|p| cog::scripted::reads_descent_aim(&p.name)) {
+    if descent_aim.is_some() && !cog::data::collect::mixture_reads(&policies, cog::scripted::reads_descent_aim) {
         anyhow::bail!("--descent-aim: only take_target (the drawer's task data) reads it, and the mixture has none");
     }
-    if reversal.is_some() && !policies.iter().any(|p| cog::scripted::reads_reversal(&p.name)) {
+    if reversal.is_some() && !cog::data::collect::mixture_reads(&policies, cog::scripted::reads_reversal) {
         anyhow::bail!("--reversal: only the suboptimal openings read it, and the mixture has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal to --policies)");
     }
     let workers = workers.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));

@@ -45,6 +45,13 @@ fn make_env(spec: &CollectSpec) -> Result<Environment> {
     Ok(env)
 }
 
+/// Whether a policy of `policies` is one that `reads` (e.g. `scripted::reads_reversal`) says
+/// reads an option: an option no policy of the mixture reads is refused, and left out of the
+/// dataset's metadata.
+pub fn mixture_reads(policies: &[PolicyShare], reads: fn(&str) -> bool) -> bool {
+    policies.iter().any(|p| reads(&p.name))
+}
+
 /// The paper's data composition (Appendix A.1): pick-place prior = grasp attempts from the table,
 /// task = place attempts from the gripper; drawer prior = drawer opening/closing (both drawers),
 /// obstruction moving, grasping and pick-and-place of the other objects and unhelpful behaviour,
@@ -243,12 +250,12 @@ pub fn collect(spec: &CollectSpec, out: &Path, show_progress: bool) -> Result<Co
         episodes,
         transitions: episodes * t,
         policies: spec.policies.clone(),
-        reversal: spec.policies.iter().any(|p| scripted::reads_reversal(&p.name)).then_some(spec.options.reversal),
+        reversal: mixture_reads(&spec.policies, scripted::reads_reversal).then_some(spec.options.reversal),
         target_jitter: spec.target_jitter,
         hold: (spec.options.hold != scripted::Hold::Still).then_some(spec.options.hold),
-        push_drop: (spec.options.push_drop != 0.0 && spec.policies.iter().any(|p| scripted::reads_push_drop(&p.name))).then_some(spec.options.push_drop),
+        push_drop: (spec.options.push_drop != 0.0 && mixture_reads(&spec.policies, scripted::reads_push_drop)).then_some(spec.options.push_drop),
         gripper_noise: spec.options.gripper_noise,
-        descent_aim: spec.options.descent_aim.filter(|_| spec.policies.iter().any(|p| scripted::reads_descent_aim(&p.name))),
+        descent_aim: spec.options.descent_aim.filter(|_| mixture_reads(&spec.policies, scripted::reads_descent_aim)),
         conditions: spec.task.conditions().iter().map(|s| s.to_string()).collect(),
         observation_layout,
         robot_state_layout: ROBOT_STATE_NAMES.iter().map(|s| s.to_string()).collect(),

@@ -138,7 +138,7 @@ impl DatasetConfig {
     fn mixture_reads(&self, task: TaskKind, kind: DataKind, reads: fn(&str) -> bool) -> bool {
         match &self.policies {
             Some(p) => p.keys().any(|name| reads(name)),
-            None => crate::data::collect::default_policies(task, kind).iter().any(|p| reads(&p.name)),
+            None => crate::data::collect::mixture_reads(&crate::data::collect::default_policies(task, kind), reads),
         }
     }
 
@@ -630,8 +630,8 @@ impl Loaded {
             }
             if let Some(r) = d.reversal {
                 crate::scripted::Options { reversal: r, ..Default::default() }.validate(&format!("{key}.reversal"))?;
-                if !d.policies.iter().flatten().any(|(name, _)| crate::scripted::reads_reversal(name)) {
-                    bail!("{key}.reversal: only the suboptimal openings read it, and {key}.policies has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal, or remove reversal)");
+                if !d.mixture_reads(c.task, kind, crate::scripted::reads_reversal) {
+                    bail!("{key}.reversal: only the suboptimal openings read it, and this mixture has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal to {key}.policies, or remove reversal)");
                 }
             }
             if let Some(drop) = d.push_drop {
