@@ -66,6 +66,8 @@ fn a_tiny_experiment_runs_end_to_end() {
     assert!(stdout.contains("summary.md"), "{stdout}");
     // Without a terminal the progress bars give way to one log line per evaluation.
     assert!(stderr.contains("cog-s0 step ") && stderr.contains("steps/s since the last") && stderr.contains("q_data"), "{stderr}");
+    // Each method's training data are named before the cells start.
+    assert!(stderr.contains("bc_all: ") && stderr.contains("of each batch from the task data (the union, uniformly)"), "{stderr}");
 
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(table.contains("BC all") && table.contains("COG"), "{table}");
@@ -712,6 +714,25 @@ fn prior_episodes_train_up_to_where_their_scripts_ended_or_a_few_steps_past() {
     assert_eq!(for_method(Method::NoPrior, &prior, &task, (Whole, Whole), (1.0, 0.0), Some(0.5)).unwrap().0.len(), 160);
     let (a, b) = for_method(Method::BcInit, &prior, &task, (Whole, Whole), (1.0, 0.0), Some(0.5)).unwrap();
     assert_eq!((a.len(), b.map(|b| b.len())), (160, Some(160)));
+    // What each method trains on, in the line the run prints.
+    use cog::experiment::buffers::makeup;
+    let sp = scripted(&prior);
+    assert_eq!(
+        makeup(Method::Cog, &prior, &task, (Script, Whole), None),
+        format!("cog: {sp} prior + 160 task transitions, {:.2} of each batch from the task data (the union, uniformly)", 160.0 / (sp + 160) as f64)
+    );
+    assert_eq!(makeup(Method::Sac, &prior, &task, (Whole, Whole), Some(0.75)), "sac: 160 prior + 160 task transitions, 0.75 of each batch from the task data (training.task_share)");
+    assert_eq!(makeup(Method::NoPrior, &prior, &task, (Script, Whole), None), "no_prior: 160 task transitions");
+    assert_eq!(makeup(Method::BcInit, &prior, &task, (Script, Whole), None), format!("bc_init: {sp} prior transitions, then 160 task transitions"));
+    // BC oracle counts the successful episodes only (here, every one of these four succeeds).
+    let good = |ds: &Dataset, span, task_data: bool| -> usize {
+        (0..ds.meta.episodes)
+            .filter(|&e| if task_data { ds.rewards[ds.episode_span(e, span)].iter().any(|&r| r > 0.0) } else { ds.episode_success[e] != 0 })
+            .map(|e| ds.episode_span(e, span).len())
+            .sum()
+    };
+    let (gp, gt) = (good(&prior, Script, false), good(&task, Whole, true));
+    assert!(makeup(Method::BcOracle, &prior, &task, (Script, Whole), None).starts_with(&format!("bc_oracle: {gp} prior + {gt} task transitions, ")));
 }
 
 #[test]

@@ -63,18 +63,7 @@ pub fn for_method<'a>(
     if prior.meta.obs_mode != task.meta.obs_mode || prior.meta.state_dim() != task.meta.state_dim() {
         bail!("the prior and task datasets have different observations ({} vs {})", prior.path().display(), task.path().display());
     }
-    let (sp, st) = spans;
-    let keep = |span| Take { zero_rewards: false, successful_only: false, span };
-    let zeroed = Take { zero_rewards: true, successful_only: false, span: sp };
-    let good = |span| Take { zero_rewards: false, successful_only: true, span };
-    // (dataset, is task data, how) for each phase.
-    let (a, b): (Vec<(&Dataset, bool, Take)>, Vec<(&Dataset, bool, Take)>) = match method {
-        Method::Cog | Method::Sac => (vec![(prior, false, zeroed), (task, true, keep(st))], vec![]),
-        Method::NoPrior => (vec![(task, true, keep(st))], vec![]),
-        Method::BcInit => (vec![(prior, false, zeroed)], vec![(task, true, keep(st))]),
-        Method::BcAll => (vec![(prior, false, keep(sp)), (task, true, keep(st))], vec![]),
-        Method::BcOracle => (vec![(prior, false, good(sp)), (task, true, good(st))], vec![]),
-    };
+    let (a, b) = phases(method, prior, task, spans);
     let build = |parts: &[(&'a Dataset, bool, Take)]| -> Result<Box<dyn Sampler + 'a>> {
         if task.meta.pixels() {
             let mut s = DatasetSampler::new();
@@ -108,6 +97,52 @@ pub fn for_method<'a>(
     }
     let second = if b.is_empty() { None } else { Some(build(&b)?) };
     Ok((first, second))
+}
+
+/// (dataset, is task data, how) for each phase of `method`: (first, second; empty for one phase).
+type Phase<'a> = Vec<(&'a Dataset, bool, Take)>;
+fn phases<'a>(method: Method, prior: &'a Dataset, task: &'a Dataset, spans: (Span, Span)) -> (Phase<'a>, Phase<'a>) {
+    let (sp, st) = spans;
+    let keep = |span| Take { zero_rewards: false, successful_only: false, span };
+    let zeroed = Take { zero_rewards: true, successful_only: false, span: sp };
+    let good = |span| Take { zero_rewards: false, successful_only: true, span };
+    match method {
+        Method::Cog | Method::Sac => (vec![(prior, false, zeroed), (task, true, keep(st))], vec![]),
+        Method::NoPrior => (vec![(task, true, keep(st))], vec![]),
+        Method::BcInit => (vec![(prior, false, zeroed)], vec![(task, true, keep(st))]),
+        Method::BcAll => (vec![(prior, false, keep(sp)), (task, true, keep(st))], vec![]),
+        Method::BcOracle => (vec![(prior, false, good(sp)), (task, true, good(st))], vec![]),
+    }
+}
+
+/// What `method` trains on, in a line: the transitions it reads of each dataset per phase and,
+/// where a phase reads both, the share of each batch from the task data — the union's (each
+/// dataset's share of the transitions) or `task_share`. E.g. "cog: 73627 prior + 40000 task
+/// transitions, 0.35 of each batch from the task data (the union, uniformly)".
+pub fn makeup(method: Method, prior: &Dataset, task: &Dataset, spans: (Span, Span), task_share: Option<f64>) -> String {
+    let count = |ds: &Dataset, task_data: bool, take: Take| -> usize {
+        (0..ds.meta.episodes).filter(|&e| !take.successful_only || episode_succeeded(ds, e, take.span, task_data)).map(|e| ds.episode_span(e, take.span).len()).sum()
+    };
+    let (a, b) = phases(method, prior, task, spans);
+    let describe = |parts: &Phase| -> String {
+        let n: Vec<(usize, bool)> = parts.iter().map(|&(ds, t, take)| (count(ds, t, take), t)).collect();
+        let list = n.iter().map(|&(k, t)| format!("{k} {}", if t { "task" } else { "prior" })).collect::<Vec<_>>().join(" + ");
+        match n.as_slice() {
+            [(p, false), (t, true)] => {
+                let (share, how) = match task_share {
+                    Some(s) => (s, "training.task_share"),
+                    None => (*t as f64 / (*p + *t).max(1) as f64, "the union, uniformly"),
+                };
+                format!("{list} transitions, {share:.2} of each batch from the task data ({how})")
+            }
+            _ => format!("{list} transitions"),
+        }
+    };
+    if b.is_empty() {
+        format!("{}: {}", method.name(), describe(&a))
+    } else {
+        format!("{}: {}, then {}", method.name(), describe(&a), describe(&b))
+    }
 }
 
 /// Task data: the episode earned a reward; prior data: its scripted skill reached its goal.

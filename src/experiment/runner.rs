@@ -846,6 +846,11 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
     if !done.is_empty() {
         say(&bars, opts.progress, &format!("{} of {} cells already finished; skipping them", done.len(), cells.len()));
     }
+    let mut methods: Vec<Method> = todo.iter().map(|c| c.method).collect();
+    methods.dedup();
+    for m in methods {
+        say(&bars, opts.progress, &buffers::makeup(m, &prior, &task, loaded.spans(), loaded.task_share(m)));
+    }
     let sh = Shared { loaded, prior: &prior, task: &task, conditions: conditions.clone(), bars: &bars, show: opts.progress, extend: opts.extend };
     let next = AtomicUsize::new(0);
     let finished = Mutex::new(Vec::new());
