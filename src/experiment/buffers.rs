@@ -21,6 +21,13 @@ pub struct Take {
     pub span: Span,
 }
 
+impl Take {
+    /// Whether episode `e` of `ds` goes into the buffer (all of them unless `successful_only`).
+    fn keeps(&self, ds: &Dataset, e: usize, task_data: bool) -> bool {
+        !self.successful_only || episode_succeeded(ds, e, self.span, task_data)
+    }
+}
+
 /// Appends the chosen transitions of a state dataset to `buf` (created on first use). Pixel
 /// datasets are not copied into memory: they train through [`DatasetSampler`].
 pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: bool, reward_map: (f32, f32)) -> Result<usize> {
@@ -30,10 +37,7 @@ pub fn append(buf: &mut Option<InMemory>, ds: &Dataset, take: Take, task_data: b
     }
     let b = buf.get_or_insert_with(|| InMemory::new_state(m.state_dim(), 8));
     let mut n = 0;
-    for e in 0..m.episodes {
-        if take.successful_only && !episode_succeeded(ds, e, take.span, task_data) {
-            continue;
-        }
+    for e in (0..m.episodes).filter(|&e| take.keeps(ds, e, task_data)) {
         for i in ds.episode_span(e, take.span) {
             let r = reward_map.0 * if take.zero_rewards { 0.0 } else { ds.rewards[i] } + reward_map.1;
             let (o, o2) = (ds.obs_index[i] as usize, ds.next_obs_index[i] as usize);
@@ -69,7 +73,7 @@ pub fn for_method<'a>(
             let mut s = DatasetSampler::new();
             s.map_rewards(reward_map.0, reward_map.1);
             for &(ds, task_data, take) in parts {
-                s.add(ds, take.zero_rewards, take.span, |e| !take.successful_only || episode_succeeded(ds, e, take.span, task_data))?;
+                s.add(ds, take.zero_rewards, take.span, |e| take.keeps(ds, e, task_data))?;
             }
             Ok(Box::new(s))
         } else {
@@ -121,7 +125,7 @@ fn phases<'a>(method: Method, prior: &'a Dataset, task: &'a Dataset, spans: (Spa
 /// transitions, 0.35 of each batch from the task data (the union, uniformly)".
 pub fn makeup(method: Method, prior: &Dataset, task: &Dataset, spans: (Span, Span), task_share: Option<f64>) -> String {
     let count = |ds: &Dataset, task_data: bool, take: Take| -> usize {
-        (0..ds.meta.episodes).filter(|&e| !take.successful_only || episode_succeeded(ds, e, take.span, task_data)).map(|e| ds.episode_span(e, take.span).len()).sum()
+        (0..ds.meta.episodes).filter(|&e| take.keeps(ds, e, task_data)).map(|e| ds.episode_span(e, take.span).len()).sum()
     };
     let (a, b) = phases(method, prior, task, spans);
     let describe = |parts: &Phase| -> String {
