@@ -323,6 +323,80 @@ fn finished_cells_are_reused_by_configs_with_the_same_settings() {
 }
 
 #[test]
+fn reuse_takes_other_runs_finished_cells_and_datasets_into_one_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b, c) = (dir.path().join("a"), dir.path().join("b"), dir.path().join("c"));
+    let cfg = |out: &Path, seeds: &str, name: &str| {
+        let p = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&p, tiny_config(out, r#""bc_all""#, "").replace("seeds = [0, 1]", seeds)).unwrap();
+        p
+    };
+    let (cfg_a, cfg_b, cfg_c) = (cfg(&a, "seeds = [0, 1]", "a"), cfg(&b, "seeds = [2]", "b"), cfg(&c, "seeds = [0, 1, 2]", "c"));
+    for p in [&cfg_a, &cfg_b] {
+        let (code, _, stderr) = run_experiment(&[p.to_str().unwrap()], &[]);
+        assert_eq!(code, 0, "{stderr}");
+    }
+    let (sa, sb, sc) = (a.to_str().unwrap(), b.to_str().unwrap(), cfg_c.to_str().unwrap());
+
+    // --check says where each cell would come from and writes nothing.
+    let (code, plan, stderr) = run_experiment(&["--check", sc, "--reuse", sa, "--reuse", sb], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    for (cell, from) in [("bc_all-s0", &a), ("bc_all-s1", &a), ("bc_all-s2", &b)] {
+        let line = format!("{cell}: finished in {}; reused", from.join("cells").join(cell).display());
+        assert!(plan.contains(&line), "{line} not in {plan}");
+    }
+    assert!(!c.exists(), "--check wrote {}", c.display());
+
+    // The run takes the three cells and both datasets, trains and collects nothing, and its
+    // table holds every seed's rates as their own runs computed them.
+    let (code, _, stderr) = run_experiment(&[sc, "--reuse", sa, "--reuse", sb], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("3 of 3 cells already finished") && !stderr.contains("collected"), "{stderr}");
+    assert_eq!(stderr.matches(": reused from ").count(), 5, "three cells and two datasets: {stderr}");
+    let cells_of = |run: &Path| -> Vec<serde_json::Value> {
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("results.json")).unwrap()).unwrap();
+        v["cells"].as_array().unwrap().clone()
+    };
+    let mut theirs = cells_of(&a);
+    theirs.extend(cells_of(&b));
+    assert_eq!(cells_of(&c), theirs);
+    for (cell, from) in [("bc_all-s0", &a), ("bc_all-s2", &b)] {
+        for f in ["result.json", "policy.pt"] {
+            assert_eq!(std::fs::read(c.join("cells").join(cell).join(f)).unwrap(), std::fs::read(from.join("cells").join(cell).join(f)).unwrap(), "{cell}/{f}");
+        }
+    }
+    for f in std::fs::read_dir(a.join("data")).unwrap() {
+        let f = f.unwrap().path();
+        assert_eq!(std::fs::read(&f).unwrap(), std::fs::read(c.join("data").join(f.file_name().unwrap())).unwrap());
+    }
+    // Again: the folder's own cells are kept, nothing is taken twice.
+    let (code, _, stderr) = run_experiment(&[sc, "--reuse", sa], &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(!stderr.contains("reused from"), "{stderr}");
+
+    // Cells computed with other settings are refused, naming the record; nothing is written.
+    let d = dir.path().join("d");
+    let changed = dir.path().join("changed.toml");
+    std::fs::write(&changed, tiny_config(&d, r#""bc_all""#, "").replace("batch_size = 32", "batch_size = 16")).unwrap();
+    for check in [true, false] {
+        let mut args = vec![changed.to_str().unwrap(), "--reuse", sa];
+        if check {
+            args.insert(0, "--check");
+        }
+        let (code, _, stderr) = run_experiment(&args, &[]);
+        assert_eq!(code, 1, "{stderr}");
+        let line = stderr.trim().lines().last().unwrap();
+        let record = a.join("cells/bc_all-s0/result.json");
+        assert!(line.contains(&record.display().to_string()) && line.contains("other settings"), "{stderr}");
+        assert!(!d.join("cells").exists(), "the refused run wrote cells");
+    }
+    // A folder that is not a run's output.
+    let (code, _, stderr) = run_experiment(&[sc, "--reuse", dir.path().join("nothing").to_str().unwrap()], &[]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.trim().lines().last().unwrap().contains("not a run folder"), "{stderr}");
+}
+
+#[test]
 fn kept_checkpoints_change_nothing_and_q_profile_reads_them() {
     let dir = tempfile::tempdir().unwrap();
     let (plain, kept) = (dir.path().join("plain"), dir.path().join("kept"));

@@ -36,6 +36,13 @@ struct Cli {
     /// scratch). Without it such cells are refused.
     #[arg(long)]
     extend: bool,
+    /// Take the finished cells (their records and policies) and the datasets of another run's
+    /// output folder instead of computing them again, where this config's settings are theirs:
+    /// how seeds or methods run separately make one table. A cell this folder already holds is
+    /// kept; one computed there with other settings is refused. May be given more than once (the
+    /// first folder holding a cell wins).
+    #[arg(long, value_name = "RUN_DIR")]
+    reuse: Vec<PathBuf>,
     /// Output folder (overrides the config's `output`).
     #[arg(long, value_name = "DIR")]
     output: Option<PathBuf>,
@@ -81,10 +88,10 @@ fn main() -> ExitCode {
     );
     if cli.check {
         if cli.fresh {
-            println!("ok: {summary}\n  every cell new (--fresh removes the output folder's cells, not its datasets)");
+            println!("ok: {summary}\n  every cell new (--fresh removes the output folder's cells, not its datasets){}", if cli.reuse.is_empty() { "" } else { "; then --reuse takes the cells it finds" });
             return ExitCode::SUCCESS;
         }
-        return match cog::experiment::runner::plan(&loaded, cli.extend) {
+        return match cog::experiment::runner::plan(&loaded, cli.extend, &cli.reuse) {
             Ok(lines) => {
                 println!("ok: {summary}");
                 for l in lines {
@@ -102,6 +109,7 @@ fn main() -> ExitCode {
     let opts = RunOptions {
         fresh: cli.fresh,
         extend: cli.extend,
+        reuse: cli.reuse,
         progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
         command_line: std::env::args().collect::<Vec<_>>().join(" "),
     };

@@ -38,6 +38,9 @@ pub struct RunOptions {
     /// count, so on CPU this gives what training the longer config from scratch gives.
     pub extend: bool,
     pub progress: bool,
+    /// Runs whose finished cells and datasets this run takes instead of computing them again
+    /// (`reuse`): the first folder holding a cell wins.
+    pub reuse: Vec<PathBuf>,
     /// The command line, for summary.md.
     pub command_line: String,
 }
@@ -490,15 +493,24 @@ impl Cell {
 /// What a run would do with each cell of `loaded`'s output folder, reading and writing nothing
 /// else: one line per cell (`cog-s0: finished`, `sac-s1: resumes from step 35000`,
 /// `no_prior-s2: new`, ...), or the refusal the run would stop with. For `run-experiment --check`.
-pub fn plan(loaded: &Loaded, extend: bool) -> Result<Vec<String>> {
+pub fn plan(loaded: &Loaded, extend: bool, from: &[PathBuf]) -> Result<Vec<String>> {
     let out = loaded.output_dir();
     let cfg = &loaded.config;
     let mut lines = Vec::new();
+    let reused: BTreeMap<String, PathBuf> = reuse_plan(loaded, from)?
+        .into_iter()
+        .filter_map(|(cell, what)| match what {
+            Reuse::From(src) => Some((cell.name(), src)),
+            Reuse::Own | Reuse::None => None,
+        })
+        .collect();
     for &m in &cfg.methods {
         for &seed in &cfg.seeds {
             let cell = Cell::new(&out, m, seed);
             let (result, progress) = (cell.result_path(), cell.dir.join("progress.json"));
-            let what = if let Some(pr) = Progress::read(&result)? {
+            let what = if let Some(src) = reused.get(&cell.name()) {
+                format!("finished in {}; reused", src.display())
+            } else if let Some(pr) = Progress::read(&result)? {
                 match cell.admit(loaded, &pr, &result, extend)? {
                     None => "finished".to_string(),
                     Some(n) => format!("trained for {n} steps; extends to {} from its last checkpoint", cfg.training.gradient_steps),
@@ -529,6 +541,93 @@ fn check_settings(loaded: &Loaded, method: Method, pr: &Progress, path: &Path) -
         pr.config_hash,
         loaded.cell_hash(method, None)?
     )
+}
+
+/// What `reuse` does with one cell.
+enum Reuse {
+    /// The output folder has the cell's record, or its own run of it under way: nothing taken.
+    Own,
+    /// Taken from this run folder's cell (its `result.json` and `policy.pt`).
+    From(PathBuf),
+    /// No folder of `--reuse` holds it finished.
+    None,
+}
+
+/// Where each cell of `loaded`'s output folder that the folder does not hold finished would be
+/// taken from among the finished cells of the run folders `from` (the first holding it wins).
+/// A finished cell computed with other settings is refused, naming its file: reusing a run is
+/// asking for its settings to be these, as a config may add or drop methods and seeds but not
+/// change what a cell computes.
+fn reuse_plan(loaded: &Loaded, from: &[PathBuf]) -> Result<Vec<(Cell, Reuse)>> {
+    for dir in from {
+        if !dir.join("cells").is_dir() {
+            bail!("{}: not a run folder (no cells/ in it); give run-experiment's output folder of the run to reuse", dir.display());
+        }
+    }
+    let out = loaded.output_dir();
+    let cfg = &loaded.config;
+    let mut plan = Vec::new();
+    for &m in &cfg.methods {
+        for &seed in &cfg.seeds {
+            let cell = Cell::new(&out, m, seed);
+            let what = if cell.result_path().exists() || cell.dir.join("progress.json").exists() {
+                Reuse::Own
+            } else {
+                let mut what = Reuse::None;
+                for dir in from {
+                    let theirs = Cell::new(dir, m, seed);
+                    let path = theirs.result_path();
+                    if let Some(pr) = Progress::read(&path)? {
+                        check_settings(loaded, m, &pr, &path)?;
+                        if !theirs.dir.join("policy.pt").exists() {
+                            bail!("{}: the cell's record has no policy.pt beside it; it cannot be reused", path.display());
+                        }
+                        what = Reuse::From(theirs.dir);
+                        break;
+                    }
+                }
+                what
+            };
+            plan.push((cell, what));
+        }
+    }
+    Ok(plan)
+}
+
+/// Takes into the output folder what `reuse_plan` found: each cell's `policy.pt`, then its
+/// `result.json` (the record that makes it finished, so an interrupted copy leaves a cell that
+/// is simply new), each written under a temporary name and renamed; and each dataset the run
+/// would collect that one of the folders holds under the same name (the name is derived from
+/// everything that determines its contents). Returns one line per thing taken.
+fn reuse(loaded: &Loaded, from: &[PathBuf]) -> Result<Vec<String>> {
+    let mut lines = Vec::new();
+    for (cell, what) in reuse_plan(loaded, from)? {
+        if let Reuse::From(src) = what {
+            std::fs::create_dir_all(&cell.dir).with_context(|| format!("{}: cannot create", cell.dir.display()))?;
+            for file in ["policy.pt", "result.json"] {
+                let from = src.join(file);
+                let bytes = std::fs::read(&from).with_context(|| format!("{}: unreadable", from.display()))?;
+                write_atomic(&cell.dir.join(file), &bytes)?;
+            }
+            lines.push(format!("{}: reused from {}", cell.name(), src.display()));
+        }
+    }
+    let out = loaded.output_dir();
+    for kind in [DataKind::Prior, DataKind::Task] {
+        let d = if kind == DataKind::Prior { &loaded.config.data.prior } else { &loaded.config.data.task };
+        let path = dataset_path(loaded, kind, &out);
+        if d.path.is_some() || path.exists() {
+            continue;
+        }
+        let Some(name) = path.file_name() else { continue };
+        if let Some(src) = from.iter().map(|dir| dir.join("data").join(name)).find(|p| p.exists()) {
+            std::fs::create_dir_all(path.parent().unwrap_or(&out))?;
+            let bytes = std::fs::read(&src).with_context(|| format!("{}: unreadable", src.display()))?;
+            write_atomic(&path, &bytes)?;
+            lines.push(format!("{}: reused from {}", path.display(), src.display()));
+        }
+    }
+    Ok(lines)
 }
 
 /// Kill switch for the resume test: exit abruptly after this many checkpoints in this process.
@@ -811,6 +910,9 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<PathBuf> {
         }
     }
     std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    for line in reuse(loaded, &opts.reuse)? {
+        eprintln!("{line}");
+    }
     let cells: Vec<Cell> = cfg
         .methods
         .iter()
