@@ -177,6 +177,20 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }
 
+/// Copies `from` to `to` as [`write_atomic`] writes: under the temporary name, then renamed.
+pub fn copy_atomic(from: &Path, to: &Path) -> Result<()> {
+    let tmp = crate::data::npz::partial_path(to);
+    let copy = || -> std::io::Result<()> {
+        std::fs::copy(from, &tmp)?;
+        std::fs::File::open(&tmp)?.sync_all()
+    };
+    if let Err(e) = copy() {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e).with_context(|| format!("cannot copy {} to {}", from.display(), tmp.display()));
+    }
+    std::fs::rename(&tmp, to).with_context(|| format!("cannot rename {} to {}", tmp.display(), to.display()))
+}
+
 /// For `episodes` episodes of a saved policy (its mode, as the final evaluation takes it) from
 /// `condition`, with the episode seeds `cog rollout --seed seed` uses: one line per episode with
 /// the end-effector's position after `step` steps and every contact of a robot geom then (geom

@@ -15,7 +15,7 @@ use crate::env::{Action, Environment, ObsMode, Observation};
 use crate::learn::actor_critic::ActorCritic;
 use crate::learn::{Bc, BcConfig, Cql, CqlConfig, NetConfig, Sac, SacConfig, Sampler};
 use crate::learn::nets::ObsNorm;
-use crate::rollout::{write_atomic, Actor, RolloutOptions};
+use crate::rollout::{copy_atomic, write_atomic, Actor, RolloutOptions};
 use anyhow::{anyhow, bail, Context, Result};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rand_chacha::ChaCha8Rng;
@@ -605,9 +605,7 @@ fn reuse(loaded: &Loaded, from: &[PathBuf]) -> Result<Vec<String>> {
         if let Reuse::From(src) = what {
             std::fs::create_dir_all(&cell.dir).with_context(|| format!("{}: cannot create", cell.dir.display()))?;
             for file in ["policy.pt", "result.json"] {
-                let from = src.join(file);
-                let bytes = std::fs::read(&from).with_context(|| format!("{}: unreadable", from.display()))?;
-                write_atomic(&cell.dir.join(file), &bytes)?;
+                copy_atomic(&src.join(file), &cell.dir.join(file))?;
             }
             lines.push(format!("{}: reused from {}", cell.name(), src.display()));
         }
@@ -622,8 +620,7 @@ fn reuse(loaded: &Loaded, from: &[PathBuf]) -> Result<Vec<String>> {
         let Some(name) = path.file_name() else { continue };
         if let Some(src) = from.iter().map(|dir| dir.join("data").join(name)).find(|p| p.exists()) {
             std::fs::create_dir_all(path.parent().unwrap_or(&out))?;
-            let bytes = std::fs::read(&src).with_context(|| format!("{}: unreadable", src.display()))?;
-            write_atomic(&path, &bytes)?;
+            copy_atomic(&src, &path)?;
             lines.push(format!("{}: reused from {}", path.display(), src.display()));
         }
     }
