@@ -387,7 +387,7 @@ fn reuse_takes_other_runs_finished_cells_and_datasets_into_one_table() {
         assert_eq!(code, 1, "{stderr}");
         let line = stderr.trim().lines().last().unwrap();
         let record = a.join("cells/bc_all-s0/result.json");
-        assert!(line.contains(&record.display().to_string()) && line.contains("other settings"), "{stderr}");
+        assert!(line.contains(&record.display().to_string()) && line.contains("other settings") && line.contains(&format!("leave {sa} out")), "{stderr}");
         assert!(!d.join("cells").exists(), "the refused run wrote cells");
     }
     // A folder that is not a run's output.

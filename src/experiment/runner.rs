@@ -578,7 +578,15 @@ fn reuse_plan(loaded: &Loaded, from: &[PathBuf]) -> Result<Vec<(Cell, Reuse)>> {
                     let theirs = Cell::new(dir, m, seed);
                     let path = theirs.result_path();
                     if let Some(pr) = Progress::read(&path)? {
-                        check_settings(loaded, m, &pr, &path)?;
+                        if !loaded.admits(m, &pr.config_hash) {
+                            bail!(
+                                "{}: trained with other settings (hash {}, this config's {}): --reuse takes only the cells this config would compute; leave {} out",
+                                path.display(),
+                                pr.config_hash,
+                                loaded.cell_hash(m, None)?,
+                                dir.display()
+                            );
+                        }
                         if !theirs.dir.join("policy.pt").exists() {
                             bail!("{}: the cell's record has no policy.pt beside it; it cannot be reused", path.display());
                         }
