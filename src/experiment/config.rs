@@ -168,6 +168,13 @@ pub struct DataConfig {
     pub workers: Option<usize>,
 }
 
+impl DataConfig {
+    /// The settings of the `kind` dataset.
+    pub fn of(&self, kind: DataKind) -> &DatasetConfig {
+        if kind == DataKind::Prior { &self.prior } else { &self.task }
+    }
+}
+
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainingConfig {

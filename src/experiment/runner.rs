@@ -49,7 +49,7 @@ pub struct RunOptions {
 /// everything that determines its contents.
 fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
     let c = &loaded.config;
-    let d = if kind == DataKind::Prior { &c.data.prior } else { &c.data.task };
+    let d = c.data.of(kind);
     if let Some(p) = &d.path {
         return p.clone();
     }
@@ -92,7 +92,7 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
 /// Opens the dataset, collecting it first if it does not exist yet.
 fn ensure_dataset(loaded: &Loaded, kind: DataKind, out: &Path, progress: bool) -> Result<Dataset> {
     let c = &loaded.config;
-    let d = if kind == DataKind::Prior { &c.data.prior } else { &c.data.task };
+    let d = c.data.of(kind);
     let path = dataset_path(loaded, kind, out);
     if d.path.is_none() && !path.exists() {
         let policies = match &d.policies {
@@ -466,7 +466,7 @@ impl Cell {
                 path.display(),
                 loaded.config.training.gradient_steps
             ),
-            None => check_settings(loaded, self.method, pr, path).map(|()| None),
+            None => check_settings(loaded, self.method, pr, path, OWN_CELL_ADVICE).map(|()| None),
         }
     }
 
@@ -497,13 +497,7 @@ pub fn plan(loaded: &Loaded, extend: bool, from: &[PathBuf]) -> Result<Vec<Strin
     let out = loaded.output_dir();
     let cfg = &loaded.config;
     let mut lines = Vec::new();
-    let reused: BTreeMap<String, PathBuf> = reuse_plan(loaded, from)?
-        .into_iter()
-        .filter_map(|(cell, what)| match what {
-            Reuse::From(src) => Some((cell.name(), src)),
-            Reuse::Own | Reuse::None => None,
-        })
-        .collect();
+    let reused: BTreeMap<String, PathBuf> = reuse_plan(loaded, from)?.into_iter().map(|(cell, src)| (cell.name(), src)).collect();
     for &m in &cfg.methods {
         for &seed in &cfg.seeds {
             let cell = Cell::new(&out, m, seed);
@@ -530,35 +524,28 @@ pub fn plan(loaded: &Loaded, extend: bool, from: &[PathBuf]) -> Result<Vec<Strin
     Ok(lines)
 }
 
-/// Refuses a cell record computed with other settings (see `Loaded::admits`).
-fn check_settings(loaded: &Loaded, method: Method, pr: &Progress, path: &Path) -> Result<()> {
+/// What to do about a refused record of the output folder's own cells.
+const OWN_CELL_ADVICE: &str = "a config may add or drop methods and seeds, not change what a cell computes; run with --fresh or change `output`";
+
+/// Refuses a cell record computed with other settings (see `Loaded::admits`), saying `advice`.
+fn check_settings(loaded: &Loaded, method: Method, pr: &Progress, path: &Path, advice: &str) -> Result<()> {
     if loaded.admits(method, &pr.config_hash) {
         return Ok(());
     }
     bail!(
-        "{}: trained with other settings or by a build with other scripts (hash {}, this config's {}): a config may add or drop methods and seeds, not change what a cell computes; run with --fresh or change `output`",
+        "{}: trained with other settings or by a build with other scripts (hash {}, this config's {}): {advice}",
         path.display(),
         pr.config_hash,
         loaded.cell_hash(method, None)?
     )
 }
 
-/// What `reuse` does with one cell.
-enum Reuse {
-    /// The output folder has the cell's record, or its own run of it under way: nothing taken.
-    Own,
-    /// Taken from this run folder's cell (its `result.json` and `policy.pt`).
-    From(PathBuf),
-    /// No folder of `--reuse` holds it finished.
-    None,
-}
-
-/// Where each cell of `loaded`'s output folder that the folder does not hold finished would be
-/// taken from among the finished cells of the run folders `from` (the first holding it wins).
-/// A finished cell computed with other settings is refused, naming its file: reusing a run is
-/// asking for its settings to be these, as a config may add or drop methods and seeds but not
-/// change what a cell computes.
-fn reuse_plan(loaded: &Loaded, from: &[PathBuf]) -> Result<Vec<(Cell, Reuse)>> {
+/// The cells of `loaded`'s output folder to take from the finished cells of the run folders
+/// `from`, each with the folder of the cell it is taken from (the first holding it wins). Cells
+/// the output folder holds, finished or under way, are not taken. A finished cell computed with
+/// other settings is refused, naming its file: reusing a run is asking for its settings to be
+/// these, as a config may add or drop methods and seeds but not change what a cell computes.
+fn reuse_plan(loaded: &Loaded, from: &[PathBuf]) -> Result<Vec<(Cell, PathBuf)>> {
     for dir in from {
         if !dir.join("cells").is_dir() {
             bail!("{}: not a run folder (no cells/ in it); give run-experiment's output folder of the run to reuse", dir.display());
@@ -570,33 +557,22 @@ fn reuse_plan(loaded: &Loaded, from: &[PathBuf]) -> Result<Vec<(Cell, Reuse)>> {
     for &m in &cfg.methods {
         for &seed in &cfg.seeds {
             let cell = Cell::new(&out, m, seed);
-            let what = if cell.result_path().exists() || cell.dir.join("progress.json").exists() {
-                Reuse::Own
-            } else {
-                let mut what = Reuse::None;
-                for dir in from {
-                    let theirs = Cell::new(dir, m, seed);
-                    let path = theirs.result_path();
-                    if let Some(pr) = Progress::read(&path)? {
-                        if !loaded.admits(m, &pr.config_hash) {
-                            bail!(
-                                "{}: trained with other settings (hash {}, this config's {}): --reuse takes only the cells this config would compute; leave {} out",
-                                path.display(),
-                                pr.config_hash,
-                                loaded.cell_hash(m, None)?,
-                                dir.display()
-                            );
-                        }
-                        if !theirs.dir.join("policy.pt").exists() {
-                            bail!("{}: the cell's record has no policy.pt beside it; it cannot be reused", path.display());
-                        }
-                        what = Reuse::From(theirs.dir);
-                        break;
+            if cell.result_path().exists() || cell.dir.join("progress.json").exists() {
+                continue;
+            }
+            for dir in from {
+                let theirs = Cell::new(dir, m, seed);
+                let path = theirs.result_path();
+                if let Some(pr) = Progress::read(&path)? {
+                    let advice = format!("--reuse takes only the cells this config would compute; leave {} out", dir.display());
+                    check_settings(loaded, m, &pr, &path, &advice)?;
+                    if !theirs.dir.join("policy.pt").exists() {
+                        bail!("{}: the cell's record has no policy.pt beside it; it cannot be reused", path.display());
                     }
+                    plan.push((cell, theirs.dir));
+                    break;
                 }
-                what
-            };
-            plan.push((cell, what));
+            }
         }
     }
     Ok(plan)
@@ -609,18 +585,16 @@ fn reuse_plan(loaded: &Loaded, from: &[PathBuf]) -> Result<Vec<(Cell, Reuse)>> {
 /// everything that determines its contents). Returns one line per thing taken.
 fn reuse(loaded: &Loaded, from: &[PathBuf]) -> Result<Vec<String>> {
     let mut lines = Vec::new();
-    for (cell, what) in reuse_plan(loaded, from)? {
-        if let Reuse::From(src) = what {
-            std::fs::create_dir_all(&cell.dir).with_context(|| format!("{}: cannot create", cell.dir.display()))?;
-            for file in ["policy.pt", "result.json"] {
-                copy_atomic(&src.join(file), &cell.dir.join(file))?;
-            }
-            lines.push(format!("{}: reused from {}", cell.name(), src.display()));
+    for (cell, src) in reuse_plan(loaded, from)? {
+        std::fs::create_dir_all(&cell.dir).with_context(|| format!("{}: cannot create", cell.dir.display()))?;
+        for file in ["policy.pt", "result.json"] {
+            copy_atomic(&src.join(file), &cell.dir.join(file))?;
         }
+        lines.push(format!("{}: reused from {}", cell.name(), src.display()));
     }
     let out = loaded.output_dir();
     for kind in [DataKind::Prior, DataKind::Task] {
-        let d = if kind == DataKind::Prior { &loaded.config.data.prior } else { &loaded.config.data.task };
+        let d = loaded.config.data.of(kind);
         let path = dataset_path(loaded, kind, &out);
         if d.path.is_some() || path.exists() {
             continue;
