@@ -416,8 +416,9 @@ fn a_widened_target_jitter_reaches_the_task_data_and_its_metadata() {
     assert!(spreads[0] <= 0.0121 && spreads[1] > 0.02, "target y spreads {spreads:?}");
 }
 
-/// `Options::descent_aim` is recorded in a task dataset's metadata and changes its episodes; a
-/// mixture without `take_target` does not read it, and its metadata does not say it.
+/// `Options::descent_aim` is recorded in a dataset's metadata and changes its episodes where a
+/// policy reads it (the drawer's `take_target`, pick-place's `grasp`); a mixture without one
+/// does not read it, and its metadata does not say it.
 #[test]
 fn the_descent_aim_is_recorded_where_it_is_read() {
     let dir = tempfile::tempdir().unwrap();
@@ -436,6 +437,24 @@ fn the_descent_aim_is_recorded_where_it_is_read() {
     let (a, c) = (Dataset::open(&aimed).unwrap(), Dataset::open(&centred).unwrap());
     assert_eq!((a.meta.descent_aim, c.meta.descent_aim), (None, Some(0.0)));
     assert_ne!(a.actions, c.actions, "a centred descent, other actions");
+    let grasps = |descent_aim| CollectSpec {
+        task: TaskKind::PickPlace,
+        transitions: 4 * 40,
+        seed: 5,
+        policies: vec![PolicyShare { name: "grasp".into(), weight: 1.0 }],
+        episode_len: 40,
+        options: cog::scripted::Options { descent_aim, ..Default::default() },
+        ..random_spec(ObsMode::State, 2)
+    };
+    let [aimed, centred, drawn] = ["g_aimed.npz", "g_centred.npz", "g_drawn.npz"].map(|f| dir.path().join(f));
+    collect(&grasps(None), &aimed, false).unwrap();
+    collect(&grasps(Some(0.0)), &centred, false).unwrap();
+    collect(&grasps(Some(0.003)), &drawn, false).unwrap();
+    let [a, c, d] = [aimed, centred, drawn].map(|p| Dataset::open(&p).unwrap());
+    assert_eq!((a.meta.descent_aim, c.meta.descent_aim, d.meta.descent_aim), (None, Some(0.0), Some(0.003)));
+    assert!(a.actions != c.actions && c.actions != d.actions && a.actions != d.actions, "each descent aim, other grasps");
+    // Centred, no draw is added: the approach and its noise are the same, so the first steps too.
+    assert_eq!(a.actions[..3 * 8], c.actions[..3 * 8]);
     let mut prior = random_spec(ObsMode::State, 1);
     prior.options.descent_aim = Some(0.0);
     let p = dir.path().join("prior.npz");

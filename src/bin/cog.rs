@@ -104,9 +104,10 @@ enum Command {
         /// in the paper), in (0, 0.5]. Default: N(0, 0.1) kept 0.1 clear, closes at about −0.9.
         #[arg(long, value_name = "SD")]
         gripper_noise: Option<f64>,
-        /// Standard deviation (m, per axis) of the target grasp's descent aim, drawn apart from
-        /// its approach's N(0, 6 mm): 0 aims the descent at the target's centre. `take_target`
-        /// only; not in the paper. Default: the descent aims where the approach did.
+        /// Standard deviation (m, per axis) of a grasp's descent aim, drawn apart from its
+        /// approach's N(0, 6 mm): 0 aims the descent at the object's centre. Read by
+        /// take_target (the drawer's task data) and pick-place's grasp, grasp_hold and
+        /// pick_place; not in the paper. Default: the descent aims where the approach did.
         #[arg(long, value_name = "SD")]
         descent_aim: Option<f64>,
         #[arg(long, value_name = "FILE.npz")]
@@ -351,7 +352,7 @@ fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, see
     options.validate_gripper_noise("--gripper-noise")?;
     options.validate_descent_aim("--descent-aim")?;
     if descent_aim.is_some() && !cog::data::collect::mixture_reads(&policies, cog::scripted::reads_descent_aim) {
-        anyhow::bail!("--descent-aim: only take_target (the drawer's task data) reads it, and the mixture has none");
+        anyhow::bail!("--descent-aim: only take_target (the drawer's task data) and pick-place's grasp, grasp_hold and pick_place read it, and the mixture has none");
     }
     if reversal.is_some() && !cog::data::collect::mixture_reads(&policies, cog::scripted::reads_reversal) {
         anyhow::bail!("--reversal: only the suboptimal openings read it, and the mixture has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal to --policies)");

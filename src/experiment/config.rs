@@ -116,10 +116,10 @@ pub struct DatasetConfig {
     /// every close at about −0.9. Left out of the settings and the dataset key when unset.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gripper_noise: Option<f64>,
-    /// The standard deviation (m, per axis, 0 to 0.006) of the target grasp's descent aim,
-    /// drawn apart from its approach's N(0, 6 mm) (`scripted::Options::descent_aim`; 0: the
-    /// descent aims at the target's centre); only for mixtures with `take_target` (the drawer's
-    /// task data). Not in the paper. Left out of the settings and the dataset key when unset:
+    /// The standard deviation (m, per axis, 0 to 0.006) of a grasp's descent aim, drawn apart
+    /// from its approach's N(0, 6 mm) (`scripted::Options::descent_aim`; 0: the descent aims at
+    /// the object's centre); only for mixtures with a policy that reads it (`take_target`, the
+    /// drawer's task data; pick-place's `grasp`, `grasp_hold`, `pick_place`). Not in the paper. Left out of the settings and the dataset key when unset:
     /// the descent aims where the approach did.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub descent_aim: Option<f64>,
@@ -652,7 +652,7 @@ impl Loaded {
             if d.descent_aim.is_some() {
                 crate::scripted::Options { descent_aim: d.descent_aim, ..Default::default() }.validate_descent_aim(&format!("{key}.descent_aim"))?;
                 if !d.mixture_reads(c.task, kind, crate::scripted::reads_descent_aim) {
-                    bail!("{key}.descent_aim: only take_target (the drawer's task data) reads it, and this mixture has none");
+                    bail!("{key}.descent_aim: only take_target (the drawer's task data) and pick-place's grasp, grasp_hold and pick_place read it, and this mixture has none");
                 }
             }
             if let Some(j) = d.target_jitter {

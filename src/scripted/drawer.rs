@@ -3,7 +3,7 @@
 //! task data).
 
 use super::motion::{self, dist3, gauss, mv, put_down, uniform, vertical, Goal, Grip, Point};
-use super::pick_place::{randomised_grasp, tray_drop, AIM_CLIP};
+use super::pick_place::{aim_descent, randomised_grasp, tray_drop};
 use super::{body, numeric, site, Check, Options};
 use crate::env::Environment;
 use rand::Rng;
@@ -285,9 +285,7 @@ pub fn take_target(env: &Environment, rng: &mut ChaCha8Rng, opts: &Options) -> (
     let target = body(env, "target_object");
     let yaw = ALONG_X + motion::body_yaw(env, target, FRAC_PI_2);
     let mut g = randomised_grasp(rng, target, yaw, 0.03, 0.16);
-    if let Some(sd) = opts.descent_aim {
-        g.descent_aim = if sd > 0.0 { [gauss(rng, 0.0, sd, -AIM_CLIP, AIM_CLIP), gauss(rng, 0.0, sd, -AIM_CLIP, AIM_CLIP)] } else { [0.0; 2] };
-    }
+    aim_descent(&mut g, rng, opts);
     (finish(motion::grasp(&g), Grip::Close), Check::Event("target_taken"))
 }
 

@@ -184,8 +184,8 @@ pub struct Options {
     /// three bands ([`motion::noisy_spread_gripper`], not in the paper); `None`: N(0, 0.1) kept
     /// clear of the thresholds by 0.1 ([`motion::noisy`]).
     pub gripper_noise: Option<f64>,
-    /// The standard deviation (m, per axis) of the target grasp's descent aim, drawn apart from
-    /// its approach's (`take_target` only, see `reads_descent_aim`; not in the paper): the
+    /// The standard deviation (m, per axis) of a grasp's descent aim, drawn apart from its
+    /// approach's (the policies of `reads_descent_aim`; not in the paper): the
     /// approach still aims at the randomised point of Algorithm 1 (N(0, 6 mm)), the descent at a
     /// second draw, so a descent that starts off the target's centre moves back toward it (0:
     /// at the centre). `None`: the descent aims where the approach did (results/README.md,
@@ -278,9 +278,11 @@ pub const MAX_PUSH_DROP: f64 = 0.03;
 /// The largest `Options::descent_aim` (m): the approach's own aim error (`randomised_grasp`).
 pub const MAX_DESCENT_AIM: f64 = 0.006;
 
-/// Whether policy `name` reads `Options::descent_aim` (the task data's grasp of the target).
+/// Whether policy `name` reads `Options::descent_aim`: the drawer's task data's grasp of the
+/// target, and pick-place's grasps of the object (the prior's `grasp` and `grasp_hold`, and
+/// `pick_place`; not `grasp_retry`, whose retries aim where they re-approach).
 pub fn reads_descent_aim(name: &str) -> bool {
-    name == "take_target"
+    matches!(name, "take_target" | "grasp" | "grasp_hold" | "pick_place")
 }
 
 /// Whether policy `name` reads `Options::push_drop` (it closes the top drawer).

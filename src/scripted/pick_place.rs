@@ -32,14 +32,29 @@ pub(crate) fn randomised_grasp(rng: &mut ChaCha8Rng, body: usize, yaw: f64, low_
     }
 }
 
-fn object_grasp(env: &Environment, rng: &mut ChaCha8Rng) -> (usize, GraspParams) {
+/// Applies `Options::descent_aim` to a grasp drawn by [`randomised_grasp`]: its descent aims at a
+/// draw of its own, N(0, sd) per axis (0: at the body's centre), drawn after every draw of the
+/// grasp, so that without the option the episode is the same.
+pub(crate) fn aim_descent(g: &mut GraspParams, rng: &mut ChaCha8Rng, opts: &Options) {
+    if let Some(sd) = opts.descent_aim {
+        g.descent_aim = if sd > 0.0 { [gauss(rng, 0.0, sd, -AIM_CLIP, AIM_CLIP), gauss(rng, 0.0, sd, -AIM_CLIP, AIM_CLIP)] } else { [0.0; 2] };
+    }
+}
+
+/// The object's randomised grasp; `opts.descent_aim` read where `Some` (`grasp`, `grasp_hold`,
+/// `pick_place`).
+fn object_grasp(env: &Environment, rng: &mut ChaCha8Rng, opts: Option<&Options>) -> (usize, GraspParams) {
     let object = body(env, "object");
     let yaw = motion::body_yaw(env, object, std::f64::consts::FRAC_PI_2);
     let half: [f64; 1] = numeric(env, "object_half_height");
     // The end-effector sits 15 mm above the fingertips: ee at the cube's centre + 2.5 mm puts
     // the pads over most of its height (the workspace floor is 0.02).
     let low_z = (half[0] + 0.0025).max(env.sim.robot.workspace_low[2]);
-    (object, randomised_grasp(rng, object, yaw, low_z, 0.14))
+    let mut g = randomised_grasp(rng, object, yaw, low_z, 0.14);
+    if let Some(opts) = opts {
+        aim_descent(&mut g, rng, opts);
+    }
+    (object, g)
 }
 
 /// Grasp the object on the table, lift it, and return to neutral holding it (= the
@@ -56,8 +71,8 @@ pub fn grasp(env: &Environment, rng: &mut ChaCha8Rng, options: &Options) -> (Vec
 /// is in the data when trained with `[data.prior] end_with_script = false`: the setting in which
 /// imitation cannot pass from the prior's grasp into the task's place (results/README.md,
 /// session 26). Success: held and lifted at the end. `grasp` is this plus the return.
-pub fn grasp_hold(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
-    let (object, g) = object_grasp(env, rng);
+pub fn grasp_hold(env: &Environment, rng: &mut ChaCha8Rng, options: &Options) -> (Vec<Goal>, Check) {
+    let (object, g) = object_grasp(env, rng, Some(options));
     let half: [f64; 1] = numeric(env, "object_half_height");
     (motion::grasp(&g), Check::Held { body: object, z: half[0] + 0.05 })
 }
@@ -79,8 +94,8 @@ const LIFTED: f64 = 0.015;
 /// does not retry either (results/README.md, session 37); nor does one learned from these
 /// (session 38). Success: held and lifted at the end.
 pub fn grasp_retry(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
-    let (object, g) = object_grasp(env, rng);
-    let retries: Vec<GraspParams> = (0..GRASP_RETRIES).map(|_| object_grasp(env, rng).1).collect();
+    let (object, g) = object_grasp(env, rng, None);
+    let retries: Vec<GraspParams> = (0..GRASP_RETRIES).map(|_| object_grasp(env, rng, None).1).collect();
     let half: [f64; 1] = numeric(env, "object_half_height");
     let caught = Check::Held { body: object, z: half[0] + LIFTED };
     let mut goals = motion::grasp_with_retries(&g, &retries, caught);
@@ -106,8 +121,8 @@ fn tray_check(env: &Environment, object: usize) -> Check {
 /// Algorithm 2: grasp (as `grasp`), then carry to a drop point, in the tray half of the time and
 /// elsewhere on the table (outside the tray) otherwise, open, and return to neutral.
 /// Success: the object ends where it was dropped (in the tray, or within 5 cm of the table point).
-pub fn pick_place(env: &Environment, rng: &mut ChaCha8Rng, _: &Options) -> (Vec<Goal>, Check) {
-    let (object, g) = object_grasp(env, rng);
+pub fn pick_place(env: &Environment, rng: &mut ChaCha8Rng, options: &Options) -> (Vec<Goal>, Check) {
+    let (object, g) = object_grasp(env, rng, Some(options));
     let mut goals = motion::grasp(&g);
     let check = if rng.gen_bool(0.5) {
         let (_, drop) = tray_drop(env, rng, g.yaw);
