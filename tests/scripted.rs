@@ -1059,35 +1059,40 @@ fn the_direct_close_then_open_runs_on_from_the_close() {
     assert!(direct_steps + 5.0 < neutral_steps, "the direct close-then-open took {direct_steps:.1} steps from the close to the handle, against {neutral_steps:.1} with the neutral between");
 }
 
-/// `Options::descent_aim`: with 0 the target grasp's descent aims at the target's centre, so its
-/// closes sit nearer the centre in x and y than those of the default descent, which aims where the
-/// approach did (Algorithm 1's N(0, 6 mm) per axis); the same seeds, 30 grasps each. A spread
-/// above 6 mm is refused, and so is the option in a script that does not read it.
+/// `Options::descent_aim`: with 0 a grasp's descent aims at its object's centre, so its closes
+/// sit nearer the centre in x and y than those of the default descent, which aims where the
+/// approach did (Algorithm 1's N(0, 6 mm) per axis); the drawer's `take_target` and pick-place's
+/// `grasp`, the same seeds, 30 grasps each. A spread above 6 mm is refused; which scripts read it.
 #[test]
 fn a_centred_descent_closes_nearer_the_targets_centre() {
     use cog::env::GRIPPER_ACTION;
     use cog::scripted::motion::dist_xy;
-    let mut mean_offset = Vec::new();
-    for descent_aim in [None, Some(0.0)] {
-        let (spec, mut env, _) = script_env("take_target");
-        let target = env.sim.model.body("target_object").unwrap();
-        let mut policy = scripted::make_with("take_target", scripted::Options { descent_aim, ..Default::default() }).unwrap();
-        let mut offsets = Vec::new();
-        for seed in 45_000..45_030u64 {
-            env.reset(spec.conditions[0], seed).unwrap();
-            let mut at_close = None;
-            run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed), |env, a| {
-                if at_close.is_none() && a[GRIPPER_ACTION] < -0.5 {
-                    at_close = Some(dist_xy(env.sim.robot.ee_pos(&env.sim.data), env.sim.data.xpos(target)));
-                }
-            });
-            offsets.push(at_close.unwrap_or_else(|| panic!("descent_aim {descent_aim:?}, seed {seed}: the grasp never closed")));
+    for (name, body) in [("take_target", "target_object"), ("grasp", "object")] {
+        let mut mean_offset = Vec::new();
+        for descent_aim in [None, Some(0.0)] {
+            let (spec, mut env, _) = script_env(name);
+            let target = env.sim.model.body(body).unwrap();
+            let mut policy = scripted::make_with(name, scripted::Options { descent_aim, ..Default::default() }).unwrap();
+            let mut offsets = Vec::new();
+            for seed in 45_000..45_030u64 {
+                env.reset(spec.conditions[0], seed).unwrap();
+                let mut at_close = None;
+                run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(seed), |env, a| {
+                    if at_close.is_none() && a[GRIPPER_ACTION] < -0.5 {
+                        at_close = Some(dist_xy(env.sim.robot.ee_pos(&env.sim.data), env.sim.data.xpos(target)));
+                    }
+                });
+                offsets.push(at_close.unwrap_or_else(|| panic!("{name}, descent_aim {descent_aim:?}, seed {seed}: the grasp never closed")));
+            }
+            mean_offset.push(offsets.iter().sum::<f64>() / offsets.len() as f64);
         }
-        mean_offset.push(offsets.iter().sum::<f64>() / offsets.len() as f64);
+        let (aimed, centred) = (mean_offset[0], mean_offset[1]);
+        eprintln!("{name}: mean xy offset at the close over 30 grasps: {centred:.4} m centred, {aimed:.4} m aimed as the approach");
+        assert!(centred < 0.7 * aimed && centred < 0.006, "{name}: mean xy offset at the close: {centred:.4} m centred against {aimed:.4} m aimed as the approach");
     }
-    let (aimed, centred) = (mean_offset[0], mean_offset[1]);
-    eprintln!("mean xy offset at the close over 30 grasps: {centred:.4} m centred, {aimed:.4} m aimed as the approach");
-    assert!(centred < 0.7 * aimed && centred < 0.006, "mean xy offset at the close: {centred:.4} m centred against {aimed:.4} m aimed as the approach");
     assert!(scripted::Options { descent_aim: Some(0.007), ..Default::default() }.validate_descent_aim("f").is_err());
-    assert!(scripted::reads_descent_aim("take_target") && !scripted::reads_descent_aim("grasp"));
+    for name in ["take_target", "grasp", "grasp_hold", "pick_place"] {
+        assert!(scripted::reads_descent_aim(name), "{name}");
+    }
+    assert!(!scripted::reads_descent_aim("grasp_retry") && !scripted::reads_descent_aim("place") && !scripted::reads_descent_aim("drawer_open"));
 }
