@@ -422,30 +422,25 @@ fn a_widened_target_jitter_reaches_the_task_data_and_its_metadata() {
 #[test]
 fn the_descent_aim_is_recorded_where_it_is_read() {
     let dir = tempfile::tempdir().unwrap();
-    let task = |descent_aim| CollectSpec {
-        kind: DataKind::Task,
-        transitions: 4 * 80,
+    // Four episodes of one script, the descent aimed as `descent_aim` says.
+    let of = |task, kind, name: &str, episode_len: usize, descent_aim| CollectSpec {
+        task,
+        kind,
+        transitions: 4 * episode_len,
         seed: 5,
-        policies: vec![PolicyShare { name: "take_target".into(), weight: 1.0 }],
-        episode_len: 80,
+        policies: vec![PolicyShare { name: name.into(), weight: 1.0 }],
+        episode_len,
         options: cog::scripted::Options { descent_aim, ..Default::default() },
         ..random_spec(ObsMode::State, 2)
     };
+    let task = |descent_aim| of(TaskKind::Drawer, DataKind::Task, "take_target", 80, descent_aim);
     let (aimed, centred) = (dir.path().join("aimed.npz"), dir.path().join("centred.npz"));
     collect(&task(None), &aimed, false).unwrap();
     collect(&task(Some(0.0)), &centred, false).unwrap();
     let (a, c) = (Dataset::open(&aimed).unwrap(), Dataset::open(&centred).unwrap());
     assert_eq!((a.meta.descent_aim, c.meta.descent_aim), (None, Some(0.0)));
     assert_ne!(a.actions, c.actions, "a centred descent, other actions");
-    let grasps = |descent_aim| CollectSpec {
-        task: TaskKind::PickPlace,
-        transitions: 4 * 40,
-        seed: 5,
-        policies: vec![PolicyShare { name: "grasp".into(), weight: 1.0 }],
-        episode_len: 40,
-        options: cog::scripted::Options { descent_aim, ..Default::default() },
-        ..random_spec(ObsMode::State, 2)
-    };
+    let grasps = |descent_aim| of(TaskKind::PickPlace, DataKind::Prior, "grasp", 40, descent_aim);
     let [aimed, centred, drawn] = ["g_aimed.npz", "g_centred.npz", "g_drawn.npz"].map(|f| dir.path().join(f));
     collect(&grasps(None), &aimed, false).unwrap();
     collect(&grasps(Some(0.0)), &centred, false).unwrap();
