@@ -352,7 +352,7 @@ fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, see
     options.validate_gripper_noise("--gripper-noise")?;
     options.validate_descent_aim("--descent-aim")?;
     if descent_aim.is_some() && !cog::data::collect::mixture_reads(&policies, cog::scripted::reads_descent_aim) {
-        anyhow::bail!("--descent-aim: only take_target (the drawer's task data) and pick-place's grasp, grasp_hold and pick_place read it, and the mixture has none");
+        anyhow::bail!("--descent-aim: only {} read it, and the mixture has none", cog::scripted::DESCENT_AIM_READERS);
     }
     if reversal.is_some() && !cog::data::collect::mixture_reads(&policies, cog::scripted::reads_reversal) {
         anyhow::bail!("--reversal: only the suboptimal openings read it, and the mixture has none (add drawer_open_suboptimal or close_top_open_bottom_suboptimal to --policies)");

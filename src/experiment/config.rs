@@ -119,8 +119,9 @@ pub struct DatasetConfig {
     /// The standard deviation (m, per axis, 0 to 0.006) of a grasp's descent aim, drawn apart
     /// from its approach's N(0, 6 mm) (`scripted::Options::descent_aim`; 0: the descent aims at
     /// the object's centre); only for mixtures with a policy that reads it (`take_target`, the
-    /// drawer's task data; pick-place's `grasp`, `grasp_hold`, `pick_place`). Not in the paper. Left out of the settings and the dataset key when unset:
-    /// the descent aims where the approach did.
+    /// drawer's task data; pick-place's `grasp`, `grasp_hold`, `pick_place`). Not in the paper.
+    /// Left out of the settings and the dataset key when unset: the descent aims where the
+    /// approach did.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub descent_aim: Option<f64>,
     /// With `end_with_script = false`: train on each episode only up to this many steps past
@@ -652,7 +653,7 @@ impl Loaded {
             if d.descent_aim.is_some() {
                 crate::scripted::Options { descent_aim: d.descent_aim, ..Default::default() }.validate_descent_aim(&format!("{key}.descent_aim"))?;
                 if !d.mixture_reads(c.task, kind, crate::scripted::reads_descent_aim) {
-                    bail!("{key}.descent_aim: only take_target (the drawer's task data) and pick-place's grasp, grasp_hold and pick_place read it, and this mixture has none");
+                    bail!("{key}.descent_aim: only {} read it, and this mixture has none", crate::scripted::DESCENT_AIM_READERS);
                 }
             }
             if let Some(j) = d.target_jitter {

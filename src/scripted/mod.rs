@@ -285,6 +285,9 @@ pub fn reads_descent_aim(name: &str) -> bool {
     matches!(name, "take_target" | "grasp" | "grasp_hold" | "pick_place")
 }
 
+/// The scripts `reads_descent_aim` accepts, as the errors refusing the option name them.
+pub const DESCENT_AIM_READERS: &str = "take_target (the drawer's task data) and pick-place's grasp, grasp_hold and pick_place";
+
 /// Whether policy `name` reads `Options::push_drop` (it closes the top drawer).
 pub fn reads_push_drop(name: &str) -> bool {
     matches!(name, "top_drawer_close" | "close_top_open_bottom" | "close_top_open_bottom_suboptimal" | "close_top_open_bottom_direct")
