@@ -24,6 +24,7 @@ fn synthetic_meta(episodes: usize, t: usize, dim: usize) -> Metadata {
         push_drop: None,
         gripper_noise: None,
         descent_aim: None,
+        motion_noise: None,
         conditions: vec!["object_in_gripper".into(), "object_on_table".into()],
         observation_layout: (0..dim).map(|i| format!("x{i}")).collect(),
         robot_state_layout: (0..9).map(|i| format!("r{i}")).collect(),

@@ -576,6 +576,8 @@ fn bad_configs_are_refused_with_one_line_naming_file_and_key() {
         (good.replace("task = \"pick_place\"", "task = \"drawer\"").replace("seed = 3", "seed = 3\npush_drop = 0.05"), "data.prior.push_drop", "is not in [0, 0.03]"),
         (good.replace("seed = 3", "seed = 3\ngripper_noise = 0.0"), "data.prior.gripper_noise", "is not a standard deviation in (0, 0.5]"),
         (good.replace("seed = 3", "seed = 3\ngripper_noise = 0.6"), "data.prior.gripper_noise", "is not a standard deviation in (0, 0.5]"),
+        (good.replace("seed = 4", "seed = 4\nmotion_noise = 0.0"), "data.task.motion_noise", "is not a standard deviation in (0, 0.5]"),
+        (good.replace("seed = 3", "seed = 3\nmotion_noise = 0.7"), "data.prior.motion_noise", "is not a standard deviation in (0, 0.5]"),
         (good.replace("seed = 4", "seed = 4\ndescent_aim = 0.0"), "data.task.descent_aim", "only take_target (the drawer's task data) and pick-place's grasp"),
         (good.replace("task = \"pick_place\"", "task = \"drawer\"").replace("seed = 3", "seed = 3\ndescent_aim = 0.0"), "data.prior.descent_aim", "this mixture has none"),
         (

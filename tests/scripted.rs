@@ -309,6 +309,40 @@ fn spread_gripper_noise_fills_the_bands_and_never_flips_the_latch() {
     assert!(scripted::make_with("grasp", scripted::Options { gripper_noise: Some(0.0), ..Default::default() }).is_err());
 }
 
+/// `Options::motion_noise` sets the noise on the six motion dims: at 0.1 (the default's value) a
+/// script's actions are the default's bit for bit; at 0.2 (the paper's Algorithms 1–3) the roll
+/// and pitch commands, whose noiseless values stay near 0 (the gripper kept pointing down), spread
+/// about twice as wide, while the gripper dimension keeps its default noise inside its bands.
+#[test]
+fn motion_noise_sets_the_spread_of_the_motion_dims_only() {
+    use cog::env::GRIPPER_ACTION;
+    let (spec, mut env, _) = script_env("grasp");
+    let mut run = |motion_noise: Option<f64>| {
+        let mut policy = scripted::make_with("grasp", scripted::Options { motion_noise, ..Default::default() }).unwrap();
+        let mut actions = Vec::new();
+        for e in 0..6u64 {
+            env.reset(spec.conditions[0], 700 + e).unwrap();
+            run_script_observing(&mut env, policy.as_mut(), &mut ChaCha8Rng::seed_from_u64(e), |_, a| actions.push(*a));
+        }
+        actions
+    };
+    let (default, same, wide) = (run(None), run(Some(0.1)), run(Some(0.2)));
+    assert_eq!(default, same, "motion_noise 0.1 changed the default's actions");
+    let rms = |acts: &[cog::env::Action], k: usize| (acts.iter().map(|a| (a[k] as f64).powi(2)).sum::<f64>() / acts.len() as f64).sqrt();
+    for k in [3, 4] {
+        let (d, w) = (rms(&default, k), rms(&wide, k));
+        assert!((0.08..0.16).contains(&d), "dim {k}: rms {d:.3} at the default noise");
+        assert!(w > 1.6 * d, "dim {k}: rms {w:.3} at motion_noise 0.2 against {d:.3} at the default");
+    }
+    for a in &wide {
+        let g = a[GRIPPER_ACTION];
+        assert!(g.abs() <= 0.9 && (g.abs() <= 0.4 || g.abs() >= 0.6), "gripper action {g} outside the default's bands");
+        assert!(a[..6].iter().all(|v| v.abs() <= 0.9), "a motion action past the ±0.9 clip: {a:?}");
+    }
+    assert!(scripted::make_with("grasp", scripted::Options { motion_noise: Some(0.0), ..Default::default() }).is_err());
+    assert!(scripted::make_with("grasp", scripted::Options { motion_noise: Some(0.6), ..Default::default() }).is_err());
+}
+
 /// `grasp_retry` opens its fingers again only where the cube has not come up with them (never
 /// while it is lifted), closes at most 1 + `GRASP_RETRIES` times, ends its script within the
 /// episode unless it used every retry, retries in some episodes and

@@ -110,6 +110,11 @@ enum Command {
         /// pick_place; not in the paper. Default: the descent aims where the approach did.
         #[arg(long, value_name = "SD")]
         descent_aim: Option<f64>,
+        /// Standard deviation of the noise on the six motion dims (translation and rotation)
+        /// before the ±0.9 clip, in (0, 0.5]. Default: 0.1, the original code's; the paper's
+        /// Algorithms 1–3 write 0.2.
+        #[arg(long, value_name = "SD")]
+        motion_noise: Option<f64>,
         #[arg(long, value_name = "FILE.npz")]
         out: PathBuf,
     },
@@ -342,14 +347,15 @@ fn parse_policies(s: &str) -> Result<Vec<PolicyShare>> {
 
 #[allow(clippy::too_many_arguments)]
 fn collect(task: TaskKind, kind: DataKind, obs: ObsMode, transitions: usize, seed: u64, policies: Option<String>, starts: Starts,
-           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, target_jitter: Option<[f64; 2]>, hold: cog::scripted::Hold, gripper_noise: Option<f64>, descent_aim: Option<f64>, out: &Path) -> Result<()> {
+           episode_len: Option<usize>, workers: Option<usize>, reversal: Option<f64>, target_jitter: Option<[f64; 2]>, hold: cog::scripted::Hold, gripper_noise: Option<f64>, descent_aim: Option<f64>, motion_noise: Option<f64>, out: &Path) -> Result<()> {
     let policies = match policies {
         Some(p) => parse_policies(&p)?,
         None => default_policies(task, kind),
     };
-    let options = cog::scripted::Options { reversal: reversal.unwrap_or(cog::scripted::REVERSAL), hold, push_drop: 0.0, gripper_noise, descent_aim };
+    let options = cog::scripted::Options { reversal: reversal.unwrap_or(cog::scripted::REVERSAL), hold, push_drop: 0.0, gripper_noise, descent_aim, motion_noise };
     options.validate("--reversal")?;
     options.validate_gripper_noise("--gripper-noise")?;
+    options.validate_motion_noise("--motion-noise")?;
     options.validate_descent_aim("--descent-aim")?;
     if descent_aim.is_some() && !cog::data::collect::mixture_reads(&policies, cog::scripted::reads_descent_aim) {
         anyhow::bail!("--descent-aim: only {} read it, and the mixture has none", cog::scripted::DESCENT_AIM_READERS);
@@ -535,8 +541,8 @@ fn main() -> ExitCode {
             }
             Ok(())
         })(),
-        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, descent_aim, out } => {
-            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, descent_aim, &out)
+        Command::Collect { task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, descent_aim, motion_noise, out } => {
+            collect(task, kind, obs, transitions, seed, policies, starts, episode_len, workers, reversal, target_jitter, hold, gripper_noise, descent_aim, motion_noise, &out)
         }
         Command::QProfile { config, method, seed, skill, rollouts, step, output } => (|| {
             let mut loaded = cog::experiment::config::Loaded::from_file(&config)?;

@@ -256,6 +256,7 @@ pub fn collect(spec: &CollectSpec, out: &Path, show_progress: bool) -> Result<Co
         push_drop: (spec.options.push_drop != 0.0 && mixture_reads(&spec.policies, scripted::reads_push_drop)).then_some(spec.options.push_drop),
         gripper_noise: spec.options.gripper_noise,
         descent_aim: spec.options.descent_aim.filter(|_| mixture_reads(&spec.policies, scripted::reads_descent_aim)),
+        motion_noise: spec.options.motion_noise,
         conditions: spec.task.conditions().iter().map(|s| s.to_string()).collect(),
         observation_layout,
         robot_state_layout: ROBOT_STATE_NAMES.iter().map(|s| s.to_string()).collect(),

@@ -109,6 +109,9 @@ pub struct Metadata {
     /// `scripted::Options::descent_aim` (m), where set and a policy of the mixture reads it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub descent_aim: Option<f64>,
+    /// `scripted::Options::motion_noise`, where set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion_noise: Option<f64>,
     pub conditions: Vec<String>,
     /// Names of the `observations` columns (state), or a description of the image layout.
     pub observation_layout: Vec<String>,

@@ -124,6 +124,12 @@ pub struct DatasetConfig {
     /// approach did.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub descent_aim: Option<f64>,
+    /// The standard deviation of the scripts' noise on the six motion dims (translation and
+    /// rotation) before the ±0.9 clip, in (0, 0.5] (`scripted::Options::motion_noise`). Unset:
+    /// 0.1, the original code's; the paper's Algorithms 1–3 write N(0, 0.2). Left out of the
+    /// settings and the dataset key when unset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion_noise: Option<f64>,
     /// With `end_with_script = false`: train on each episode only up to this many steps past
     /// where its script ended, the hold an episode of a fixed length just longer than the skill
     /// records (roboverse's collection runs each skill for a fixed `-t`, e.g. 30 steps for an
@@ -650,6 +656,7 @@ impl Loaded {
                 }
             }
             crate::scripted::Options { gripper_noise: d.gripper_noise, ..Default::default() }.validate_gripper_noise(&format!("{key}.gripper_noise"))?;
+            crate::scripted::Options { motion_noise: d.motion_noise, ..Default::default() }.validate_motion_noise(&format!("{key}.motion_noise"))?;
             if d.descent_aim.is_some() {
                 crate::scripted::Options { descent_aim: d.descent_aim, ..Default::default() }.validate_descent_aim(&format!("{key}.descent_aim"))?;
                 if !d.mixture_reads(c.task, kind, crate::scripted::reads_descent_aim) {

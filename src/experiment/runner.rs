@@ -78,6 +78,9 @@ fn dataset_path(loaded: &Loaded, kind: DataKind, out: &Path) -> PathBuf {
     if let Some(sd) = d.descent_aim {
         key.push_str(&format!("|descent_aim {sd}"));
     }
+    if let Some(sd) = d.motion_noise {
+        key.push_str(&format!("|motion_noise {sd}"));
+    }
     if let Some(j) = d.target_jitter {
         key.push_str(&format!("|target_jitter {j:?}"));
     }
@@ -109,7 +112,7 @@ fn ensure_dataset(loaded: &Loaded, kind: DataKind, out: &Path, progress: bool) -
             starts: d.starts,
             episode_len: loaded.episode_len(),
             workers: c.data.workers.unwrap_or_else(|| loaded.workers()),
-            options: crate::scripted::Options { reversal: d.reversal.unwrap_or(crate::scripted::REVERSAL), hold: d.hold.unwrap_or_default(), push_drop: d.push_drop.unwrap_or(0.0), gripper_noise: d.gripper_noise, descent_aim: d.descent_aim },
+            options: crate::scripted::Options { reversal: d.reversal.unwrap_or(crate::scripted::REVERSAL), hold: d.hold.unwrap_or_default(), push_drop: d.push_drop.unwrap_or(0.0), gripper_noise: d.gripper_noise, descent_aim: d.descent_aim, motion_noise: d.motion_noise },
             target_jitter: d.target_jitter,
         };
         let r = collect(&spec, &path, progress)?;

@@ -191,6 +191,11 @@ pub struct Options {
     /// at the centre). `None`: the descent aims where the approach did (results/README.md,
     /// session 45).
     pub descent_aim: Option<f64>,
+    /// The standard deviation of the noise on the six motion dims (translation and rotation)
+    /// before the ±0.9 clip; `None`: [`motion::NOISE_STD`], N(0, 0.1) as in the original code's
+    /// scripts. The paper's Algorithms 1–3 write N(0, 0.2). The gripper and neutral dims keep
+    /// N(0, 0.1) inside their bands either way.
+    pub motion_noise: Option<f64>,
 }
 
 /// The action of a script whose plan is done (its return to neutral included).
@@ -226,7 +231,7 @@ pub const REVERSAL: f64 = 0.5;
 
 impl Default for Options {
     fn default() -> Self {
-        Options { reversal: REVERSAL, hold: Hold::Still, push_drop: 0.0, gripper_noise: None, descent_aim: None }
+        Options { reversal: REVERSAL, hold: Hold::Still, push_drop: 0.0, gripper_noise: None, descent_aim: None, motion_noise: None }
     }
 }
 
@@ -244,6 +249,16 @@ impl Options {
         if let Some(sd) = self.gripper_noise {
             if !(sd > 0.0 && sd <= MAX_GRIPPER_NOISE) {
                 anyhow::bail!("{field}: {sd} is not a standard deviation in (0, {MAX_GRIPPER_NOISE}] (leave it out for the default gripper noise)");
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks `motion_noise`, naming the field as `field` (e.g. "data.prior.motion_noise").
+    pub fn validate_motion_noise(&self, field: &str) -> Result<()> {
+        if let Some(sd) = self.motion_noise {
+            if !(sd > 0.0 && sd <= MAX_MOTION_NOISE) {
+                anyhow::bail!("{field}: {sd} is not a standard deviation in (0, {MAX_MOTION_NOISE}] (leave it out for the original code's 0.1; the paper's appendix writes 0.2)");
             }
         }
         Ok(())
@@ -270,6 +285,9 @@ impl Options {
 
 /// The largest `Options::gripper_noise`: wider, most closes and keeps would sit at their bands' edges.
 pub const MAX_GRIPPER_NOISE: f64 = 0.5;
+
+/// The largest `Options::motion_noise`: wider, most large commands would sit at the ±0.9 clip.
+pub const MAX_MOTION_NOISE: f64 = 0.5;
 
 /// The largest `Options::push_drop` (m): 3 cm below the push site (`mjcf/drawer.xml`, 30 mm
 /// above the drawer frame's origin) is the bottom edge of the top drawer's front (2 mm above it).
@@ -309,6 +327,7 @@ pub fn make_with(name: &str, options: Options) -> Result<Box<dyn Policy>> {
     spec(name)?;
     options.validate("options.reversal")?;
     options.validate_gripper_noise("options.gripper_noise")?;
+    options.validate_motion_noise("options.motion_noise")?;
     let (name, build): (&'static str, Build) = match name {
         "grasp" => ("grasp", pick_place::grasp),
         "grasp_hold" => ("grasp_hold", pick_place::grasp_hold),
@@ -401,7 +420,7 @@ impl Policy for Scripted {
 
     fn reset(&mut self, env: &Environment, rng: &mut ChaCha8Rng) {
         let (goals, check) = (self.build)(env, rng, &self.options);
-        self.plan = Some(Plan::new(env, goals, self.options.hold, self.options.gripper_noise));
+        self.plan = Some(Plan::new(env, goals, &self.options));
         self.check = check;
     }
 

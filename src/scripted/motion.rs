@@ -15,7 +15,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-/// Standard deviation of the Gaussian action noise on the six motion dims (N(0, 0.1)).
+/// Standard deviation of the Gaussian action noise (N(0, 0.1), the original code's scripts'); the
+/// six motion dims' by default (`Options::motion_noise`), the gripper and neutral dims' always.
 pub const NOISE_STD: f64 = 0.1;
 /// Scripted actions are clipped to ±0.9 after the noise, as the original's were: dataset actions
 /// at exactly ±1 sit where tanh saturates, so a tanh-Gaussian policy fitted to them (BC, and the
@@ -191,13 +192,25 @@ pub struct Plan {
     hold: super::Hold,
     /// `Options::gripper_noise`: the gripper dimension's noise (None: [`noisy`]'s).
     gripper_noise: Option<f64>,
+    /// `Options::motion_noise`, resolved: the six motion dims' noise.
+    motion_noise: f64,
 }
 
 impl Plan {
-    /// `goals` run in order, then `hold` for the rest of the episode; `gripper_noise` as
-    /// `Options::gripper_noise`.
-    pub fn new(env: &Environment, goals: Vec<Goal>, hold: super::Hold, gripper_noise: Option<f64>) -> Plan {
-        Plan { goals, i: 0, t: 0, anchor: ee(env), yaw: env.sim.robot.neutral_yaw, press_from: None, hold, gripper_noise }
+    /// `goals` run in order, then `options.hold` for the rest of the episode, with the action
+    /// noise of `options.gripper_noise` and `options.motion_noise`.
+    pub fn new(env: &Environment, goals: Vec<Goal>, options: &super::Options) -> Plan {
+        Plan {
+            goals,
+            i: 0,
+            t: 0,
+            anchor: ee(env),
+            yaw: env.sim.robot.neutral_yaw,
+            press_from: None,
+            hold: options.hold,
+            gripper_noise: options.gripper_noise,
+            motion_noise: options.motion_noise.unwrap_or(NOISE_STD),
+        }
     }
 
     /// Index of the goal being run (`goals.len()` once all are done).
@@ -326,8 +339,8 @@ impl Plan {
         }
         self.t += 1;
         match self.gripper_noise {
-            None => noisy(&cmd, rng),
-            Some(sd) => noisy_spread_gripper(&cmd, rng, sd),
+            None => noisy(&cmd, rng, self.motion_noise),
+            Some(sd) => noisy_spread_gripper(&cmd, rng, self.motion_noise, sd),
         }
     }
 }
@@ -340,14 +353,16 @@ fn steer(cmd: &mut [f64; ACTION_DIM], p: [f64; 3], target: [f64; 3], limit: f64)
     }
 }
 
-/// Adds N(0, NOISE_STD) to every dim and clips to ±ACTION_CLIP; the gripper and neutral dims are
-/// noisy too but kept inside the band of their command (open > 0.5, close < -0.5, neither in
-/// between), so noise never flips the gripper or triggers a neutral move.
-pub fn noisy(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng) -> Action {
-    let n = Normal::new(0.0, NOISE_STD).unwrap();
+/// Adds N(0, `motion_sd`) to the six motion dims and N(0, NOISE_STD) to the other two, and clips
+/// to ±ACTION_CLIP; the gripper and neutral dims are kept inside the band of their command (open
+/// > 0.5, close < -0.5, neither in between), so noise never flips the gripper or triggers a
+/// neutral move. One standard normal draw per dim whatever `motion_sd` is, so at NOISE_STD the
+/// actions are the default's bit for bit.
+pub fn noisy(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng, motion_sd: f64) -> Action {
+    let (motion, band) = (Normal::new(0.0, motion_sd).unwrap(), Normal::new(0.0, NOISE_STD).unwrap());
     let mut a = [0.0f32; ACTION_DIM];
     for k in 0..ACTION_DIM {
-        let v = cmd[k] + n.sample(rng);
+        let v = cmd[k] + if k < 6 { motion.sample(rng) } else { band.sample(rng) };
         let v = if k < 6 {
             v.clamp(-ACTION_CLIP, ACTION_CLIP)
         } else if cmd[k] > 0.5 {
@@ -378,9 +393,9 @@ pub const SPREAD_GRIP_MARGIN: f64 = 0.01;
 /// gripper command lower than at "keep" or the close; on data from this the valley is gone, but
 /// the actors close no more often, less in most seeds (results/README.md, session 38). The
 /// other dimensions are [`noisy`]'s (the same draws; the gripper's own noise is one draw more).
-pub fn noisy_spread_gripper(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng, sd: f64) -> Action {
+pub fn noisy_spread_gripper(cmd: &[f64; ACTION_DIM], rng: &mut ChaCha8Rng, motion_sd: f64, sd: f64) -> Action {
     let g = cmd[GRIPPER_ACTION];
-    let mut a = noisy(cmd, rng);
+    let mut a = noisy(cmd, rng, motion_sd);
     let n = Normal::new(0.0, sd).unwrap().sample(rng);
     let (lo, hi) = (0.5 + SPREAD_GRIP_MARGIN, 0.5 - SPREAD_GRIP_MARGIN);
     a[GRIPPER_ACTION] = if g > 0.5 {
