@@ -246,22 +246,12 @@ impl Options {
 
     /// Checks `gripper_noise`, naming the field as `field` (e.g. "data.prior.gripper_noise").
     pub fn validate_gripper_noise(&self, field: &str) -> Result<()> {
-        if let Some(sd) = self.gripper_noise {
-            if !(sd > 0.0 && sd <= MAX_GRIPPER_NOISE) {
-                anyhow::bail!("{field}: {sd} is not a standard deviation in (0, {MAX_GRIPPER_NOISE}] (leave it out for the default gripper noise)");
-            }
-        }
-        Ok(())
+        check_noise_sd(field, self.gripper_noise, MAX_GRIPPER_NOISE, "for the default gripper noise")
     }
 
     /// Checks `motion_noise`, naming the field as `field` (e.g. "data.prior.motion_noise").
     pub fn validate_motion_noise(&self, field: &str) -> Result<()> {
-        if let Some(sd) = self.motion_noise {
-            if !(sd > 0.0 && sd <= MAX_MOTION_NOISE) {
-                anyhow::bail!("{field}: {sd} is not a standard deviation in (0, {MAX_MOTION_NOISE}] (leave it out for the original code's 0.1; the paper's appendix writes 0.2)");
-            }
-        }
-        Ok(())
+        check_noise_sd(field, self.motion_noise, MAX_MOTION_NOISE, "for the original code's 0.1; the paper's appendix writes 0.2")
     }
 
     /// Checks `descent_aim`, naming the field as `field` (e.g. "data.task.descent_aim").
@@ -281,6 +271,17 @@ impl Options {
         }
         Ok(())
     }
+}
+
+/// A noise setting's check: `sd`, where set, is a standard deviation in (0, `max`]; `unset` says
+/// what leaving it out gives.
+fn check_noise_sd(field: &str, sd: Option<f64>, max: f64, unset: &str) -> Result<()> {
+    if let Some(sd) = sd {
+        if !(sd > 0.0 && sd <= max) {
+            anyhow::bail!("{field}: {sd} is not a standard deviation in (0, {max}] (leave it out {unset})");
+        }
+    }
+    Ok(())
 }
 
 /// The largest `Options::gripper_noise`: wider, most closes and keeps would sit at their bands' edges.
