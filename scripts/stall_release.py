@@ -2,10 +2,11 @@
 """Whether a drawer rollout's stalls after the bottle are a release that never comes (`cog rollout
 --task drawer --condition blocked_obstacle ... --out DIR`). For each episode that cleared the bottle
 from the drawer's front and never opened the bottom drawer: at its last step, whether the gripper is
-closed with the end-effector at the bottle (within 5 cm of it in x and y, below 9 cm), whether the
+closed with the end-effector at the bottle (within 5 cm of its axis horizontally, below 9 cm), whether the
 bottle still counts as grasped, the bottle's height (about 0.05 m standing, 0.03 m on its side), and
 the mean gripper command a6 over the last 20 steps (the latch opens above +0.5). Then the counts.
-Reads DIR/episode_*/steps.csv (standard library only).
+Reads DIR/episode_*/steps.csv (standard library only; the milestone test and the distance are
+scripts/chain_outcomes.py's).
 
     python3 scripts/stall_release.py DIR [DIR ...]
 """
@@ -13,9 +14,7 @@ import csv
 import sys
 from pathlib import Path
 
-
-def on(row, column):
-    return float(row[column]) > 0.5
+from chain_outcomes import first, xy_distance
 
 
 def main(dirs):
@@ -23,14 +22,12 @@ def main(dirs):
     for d in dirs:
         for f in sorted(Path(d).glob("episode_*/steps.csv")):
             rows = list(csv.DictReader(open(f)))
-            if not any(on(r, "obstruction_cleared") for r in rows) or any(on(r, "bottom_drawer_opened") for r in rows):
+            if first(rows, "obstruction_cleared") is None or first(rows, "bottom_drawer_opened") is not None:
                 continue
             last = rows[-1]
-            dx = abs(float(last["s_ee_x"]) - float(last["s_obstruction_x"]))
-            dy = abs(float(last["s_ee_y"]) - float(last["s_obstruction_y"]))
             closed = float(last["s_gripper_open"]) < 0.5
-            near = dx < 0.05 and dy < 0.05 and float(last["s_ee_z"]) < 0.09
-            grasped = on(last, "obstruction_grasped")
+            near = xy_distance(last, "obstruction") < 0.05 and float(last["s_ee_z"]) < 0.09
+            grasped = float(last["obstruction_grasped"]) > 0.5
             a6 = sum(float(r["a6"]) for r in rows[-20:]) / len(rows[-20:])
             total += 1
             at_bottle += closed and near
